@@ -73,6 +73,7 @@ class PickPlace(_Model):
     channel_s: float = Field(ge=0.0, le=1.0)
     segment: int | None = None  # trapezoid side; channel_s is then within that side
     shift: bool = False  # shift-place: slide along the surface instead of lifting
+    seat: bool = True  # press and verify right after laying (False: a later slide seats it)
 
 
 class Press(_Model):
@@ -97,6 +98,17 @@ class InsertionPlan(_Model):
     strategy: str
     steps: list[Step]
     cursor: int = 0
+    # Where the gasket end of fraction 0 lay when the plan was made (world xy), for plans
+    # whose gasket fractions were chosen from perception (the zipper's anchor): until a
+    # placement says otherwise, a gasket perceived the other way round is flipped by this.
+    gasket_start: tuple[float, float] | None = None
+    # Indices where the plan's sections start (the zipper: anchor, each arm, the reinforcing
+    # slides), so a tree can give up on the rest of a section; empty: one section.
+    sections: list[int] = Field(default_factory=list)
+
+    def next_section(self) -> int:
+        """Index of the first step of the section after the current one (len(steps): none)."""
+        return next((i for i in sorted(self.sections) if i > self.cursor), len(self.steps))
 
     @property
     def done(self) -> bool:

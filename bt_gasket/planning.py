@@ -30,7 +30,8 @@ from bt_gasket.blackboard import (
     Step,
 )
 
-Strategy = Literal["unidirectional", "binary", "binary_plus"]
+Strategy = Literal["unidirectional", "binary", "binary_plus", "zipper"]
+# the paper's three; "zipper" (ours, closed channels, bt_gasket/zipper.py) also needs the gasket
 STRATEGIES: tuple[Strategy, ...] = ("unidirectional", "binary", "binary_plus")
 OPEN_DEPTH = 1 / 8  # the paper's termination limit for the straight and curved channels
 CLOSED_DEPTH = 1 / 4  # ... and for each side of the trapezoid
@@ -273,8 +274,18 @@ def make_plan(
     channel: ChannelEstimate,
     depth: float | None = None,
     corner_guard: bool = False,
+    gasket: GasketEstimate | None = None,
+    step: float | None = None,
 ) -> InsertionPlan:
-    """The plan for this strategy on the channel perception sees."""
+    """The plan for this strategy on the channel perception sees (and, for the zipper, the
+    gasket: it chooses which gasket point to lay first)."""
+    if strategy == "zipper":
+        from bt_gasket.zipper import STEP, plan_zipper
+
+        if gasket is None:
+            raise ValueError("the zipper plans from the perceived gasket: run perceive first")
+        return plan_zipper(ChannelPath.of(channel), gasket_path(gasket),
+                           step=STEP if step is None else step)
     if not channel.closed:
         return plan_open(strategy, OPEN_DEPTH if depth is None else depth)
     path = ChannelPath.of(channel)
@@ -310,8 +321,9 @@ def replan(
                  if isinstance(st, PickPlace) and st.segment == current.segment]
         at = later[-1] + 1 if later else 0
         rest.insert(at, current.model_copy())
+    # the sections' indices no longer hold once steps are inserted: one section from here
     return InsertionPlan(strategy=plan.strategy, steps=[*done, *redo, *rest],
-                         cursor=plan.cursor)
+                         cursor=plan.cursor, gasket_start=plan.gasket_start)
 
 
 # --- geometry: where a fraction lies, and what the tool does there --------------------------
@@ -396,9 +408,10 @@ class ChannelPath(Polyline):
         return [(b - a) * self.length for a, b in self._side_u]
 
     def u(self, s: float, segment: int | None = None) -> float:
-        """Perimeter fraction of fraction s along segment (the whole channel when None)."""
+        """Perimeter fraction of fraction s along segment; with no segment, of fraction s of
+        the whole channel (a closed one from corner 0, so a slide may span sides)."""
         if segment is None:
-            return s
+            return self._side_u[0][0] + s if self.closed else s
         if not 0 <= segment < len(self._side_u):
             raise ValueError(f"segment {segment} does not exist; the channel has "
                              f"{len(self._side_u)} sides")
@@ -440,6 +453,10 @@ def gasket_flipped(plan: InsertionPlan, channel: ChannelPath, gasket: Polyline) 
     a, b = cost(False, placed), cost(True, placed)
     if abs(a - b) > 0.01:
         return b < a
+    if plan.gasket_start is not None and not any(isinstance(st, PickPlace) for st in placed):
+        start = np.asarray(plan.gasket_start)
+        return bool(np.linalg.norm(gasket.point(1.0) - start)
+                    < np.linalg.norm(gasket.point(0.0) - start))
     return cost(True, plan.steps) < cost(False, plan.steps)
 
 

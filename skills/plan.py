@@ -22,8 +22,11 @@ class Plan(Skill):
                                     "1/4 per trapezoid side when unset")
         corner_guard: bool = Field(False, description="closed channels: press both sides of "
                                    "each corner, shift-place near corners, re-press sides")
+        step: float | None = Field(None, gt=0.03, le=0.3, description="zipper: m between "
+                                   "laid points (0.10 when unset)")
 
-    READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the perceived channel"}
+    READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the perceived channel",
+                                       bb.GASKET: "the perceived gasket (zipper only)"}
     WRITES: ClassVar[dict[str, str]] = {bb.PLAN: "the ordered steps, cursor at 0"}
 
     def update(self) -> Status:
@@ -31,8 +34,12 @@ class Plan(Skill):
         if channel is None:
             return self.fail("no /channel to plan on: run perceive first", code="no_channel")
         params = self.params
-        plan = make_plan(params.strategy, channel, depth=params.depth,
-                         corner_guard=params.corner_guard)
+        try:
+            plan = make_plan(params.strategy, channel, depth=params.depth,
+                             corner_guard=params.corner_guard, gasket=self.read(bb.GASKET),
+                             step=params.step)
+        except ValueError as exc:
+            return self.fail(str(exc), code="no_plan")
         self.write(bb.PLAN, plan)
         self.feedback_message = f"{params.strategy} on {channel.kind}: {len(plan.steps)} steps"
         return Status.SUCCESS

@@ -19,6 +19,8 @@ class StepIs(Skill):
         op: Literal["pick_place", "press", "slide"] = Field(description="step kind")
         shift: bool | None = Field(None, description="pick_place only: require this shift "
                                    "flag (shift-place near corners)")
+        seat: bool | None = Field(None, description="pick_place only: require this seat "
+                                  "flag (False: a later slide seats the point)")
 
     READS: ClassVar[dict[str, str]] = {bb.PLAN: "the plan"}
 
@@ -31,7 +33,9 @@ class StepIs(Skill):
             self.feedback_message = "plan done"
             return Status.FAILURE
         match = step.op == self.params.op
-        if match and self.params.shift is not None:
-            match = bool(getattr(step, "shift", False)) == self.params.shift
+        for flag in ("shift", "seat"):
+            wanted = getattr(self.params, flag)
+            if match and wanted is not None:
+                match = bool(getattr(step, flag)) == wanted
         self.feedback_message = f"step {plan.cursor}: {step.op}"
         return Status.SUCCESS if match else Status.FAILURE

@@ -100,6 +100,19 @@ subtrees:
               child: {pick_place: {skip_if_aligned: true}}
           - seat_point: {}
 
+  lay_point:
+    doc: look, pick the gasket at s (re-grasp on a miss) and lay it at s; the plan's next
+      steps slide it in and press it (the zipper)
+    tree:
+      sequence:
+        name: lay point
+        children:
+          - look: {}
+          - retry:
+              name: re-grasp
+              num_failures: 3
+              child: {pick_place: {skip_if_aligned: true}}
+
   shift_point:
     doc: as place_point, but shift the gasket low across (near finished corners)
     tree:
@@ -122,6 +135,9 @@ subtrees:
           - sequence:
               name: shift-place step
               children: [{step_is: {op: pick_place, shift: true}}, {shift_point: {}}]
+          - sequence:
+              name: lay step
+              children: [{step_is: {op: pick_place, seat: false}}, {lay_point: {}}]
           - sequence:
               name: pick-place step
               children: [{step_is: {op: pick_place}}, {place_point: {}}]

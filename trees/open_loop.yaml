@@ -10,6 +10,12 @@ subtrees:
         name: do step
         children:
           - sequence:
+              name: lay step
+              children:
+                - step_is: {op: pick_place, seat: false}
+                - look: {}
+                - pick_place: {}
+          - sequence:
               name: pick-place-press step
               children:
                 - step_is: {op: pick_place}
