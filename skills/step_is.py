@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 from py_trees.common import Status
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from bt_gasket import blackboard as bb
 from bt_gasket.skill import Skill
@@ -21,6 +21,12 @@ class StepIs(Skill):
                                    "flag (shift-place near corners)")
         seat: bool | None = Field(None, description="pick_place only: require this seat "
                                   "flag (False: a later slide seats the point)")
+
+        @model_validator(mode="after")
+        def _flags_only_for_pick_place(self) -> StepIs.Params:
+            if self.op != "pick_place" and (self.shift is not None or self.seat is not None):
+                raise ValueError("shift and seat apply to op pick_place only")
+            return self
 
     READS: ClassVar[dict[str, str]] = {bb.PLAN: "the plan"}
 

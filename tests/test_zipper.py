@@ -176,3 +176,13 @@ def test_zipper_tree_seats_the_long_side_of_the_trapezoid(capsys) -> None:
     assert "gave up on" in out  # an arm stopped at a corner instead of dragging the rest out
     # the paper's trees score 0 here; the zipper seats most of the long side
     assert got["alignment"] >= 0.25 and got["insertion"] >= 0.15, got
+
+
+def test_step_flags_on_a_step_without_them_are_refused_at_load(tmp_path, capsys) -> None:
+    tree = tmp_path / "bad.yaml"
+    tree.write_text("version: 1\nroot:\n  step_is: {op: press, seat: false}\n")
+    assert main(["validate", str(tree)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("bad.yaml:3:12: step_is: params: Value error, shift and seat apply "
+                        "to op pick_place only"), err
+    assert len(err.splitlines()) == 1
