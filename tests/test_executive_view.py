@@ -286,3 +286,11 @@ def test_live_view_redraws_at_most_ten_times_a_second() -> None:
     result = run_tree(root, Ticking(), period=0.02, time_limit=10.0, view=view)
     assert result.ticks == 500  # half a second of wall time on the scripted clock
     assert view.draws == 6 + 1  # at 0, 0.1, ... 0.5 s of wall time, and the final picture
+
+
+def test_show_keeps_a_long_path_on_its_header_line(tmp_path, capsys) -> None:
+    deep = tmp_path / ("a_long_folder_name_" * 5)
+    deep.mkdir()
+    path = write_tree(deep)
+    assert main(["show", str(path)]) == 0
+    assert f"{path}: 5 nodes\n- Binary+ [sequence]\n" in stripped(capsys.readouterr().out)

@@ -25,5 +25,7 @@ def main(args: argparse.Namespace) -> int:
         return 0
     from rich.console import Console
 
-    Console(highlight=False).print(render(model, f"{args.file}: {len(model.rows)} nodes"))
+    # soft wrap: a long path must not be broken across lines (the line is for copying)
+    Console(highlight=False).print(render(model, f"{args.file}: {len(model.rows)} nodes"),
+                                   soft_wrap=True)
     return 0
