@@ -206,8 +206,12 @@ def plan_zipper(channel: ChannelPath, gasket: Polyline, step: float = STEP,
             x = nxt
     # reinforce the anchor's side, the stretch seated first, without crossing a corner
     sections.append(len(steps))
-    half = channel.side_lengths()[frame.side_point(0.0)[0]] / 2 - SIDE_SLIDE_CLEAR
+    side, s_anchor = frame.side_point(0.0)
+    length = channel.side_lengths()[side]
+    room = {1.0: (1.0 - s_anchor) * length - SIDE_SLIDE_CLEAR,  # to the side's end, and start
+            -1.0: s_anchor * length - SIDE_SLIDE_CLEAR}
     for end_x in ends:
-        steps += _slides(frame, 0.0, math.copysign(min(half, abs(end_x)), end_x))
+        reach = min(max(room[math.copysign(1.0, end_x)], 0.0), abs(end_x))
+        steps += _slides(frame, 0.0, math.copysign(reach, end_x))
     return InsertionPlan(strategy="zipper", steps=steps, sections=sections,
                          gasket_start=(float(start[0]), float(start[1])))
