@@ -5,10 +5,10 @@
 
 `mouth` lays the whole gasket along the trapezoid's centreline, once seated in the groove and
 once resting on the mouth, lets the twin settle it and run 3 s more, and prints alignment and
-insertion: only the seated one stays. `anchor` lays one gasket point on the long side's middle and presses it,
-once the gasket's middle (the paper's first step) and once the point whose heading needs the
-least turn, and prints how many rope vertices end seated. Ground truth is read to choose the
-points and to score; the motions go through the Backend protocol only.
+insertion: only the seated one stays. `anchor` lays one gasket point on the long side's middle
+and presses it, once the gasket's middle (the paper's first step) and once the point whose
+heading needs the least turn, and prints how many rope vertices end seated. Ground truth is
+read to choose the points and to score; the motions go through the Backend protocol only.
 """
 
 from __future__ import annotations

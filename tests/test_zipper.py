@@ -186,3 +186,18 @@ def test_step_flags_on_a_step_without_them_are_refused_at_load(tmp_path, capsys)
     assert err.endswith("bad.yaml:3:12: step_is: params: Value error, shift and seat apply "
                         "to op pick_place only"), err
     assert len(err.splitlines()) == 1
+
+
+@pytest.mark.twin
+def test_the_mouth_cannot_hold_the_trapezoid_corners_only_the_groove_can(capsys) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "trapezoid_experiments", ROOT / "examples" / "trapezoid_experiments.py")
+    module = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(module)
+    assert module.main(["mouth"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"laid seated +: alignment 1\.00, insertion 1\.00", out), out
+    assert re.search(r"laid on the mouth: alignment 0\.00, insertion 0\.00", out), out
