@@ -74,15 +74,21 @@ def lay_and_press(twin: MujocoBackend, vertex: int) -> None:
         run_motion(twin, motion)
 
 
+def turn_to_long_middle(twin: MujocoBackend, vertex: int) -> float:
+    """Degrees the rope at vertex must turn to lie along the long side's middle."""
+    t = twin.truth()
+    rope_t = t.vertices[vertex + 1, :2] - t.vertices[vertex - 1, :2]
+    tc = t.channel.tangent_at(LONG_MIDDLE, t.pose)
+    return math.degrees(math.acos(min(1.0, abs(float(np.dot(
+        rope_t / np.linalg.norm(rope_t), tc))))))
+
+
 def least_turn_vertex(twin: MujocoBackend) -> tuple[int, float]:
     t = twin.truth()
-    tc = t.channel.tangent_at(LONG_MIDDLE, t.pose)
     pc = t.channel.point_at(LONG_MIDDLE, t.pose)
     best = None
     for i in range(4, 37):
-        rope_t = t.vertices[i + 1, :2] - t.vertices[i - 1, :2]
-        turn = math.degrees(math.acos(min(1.0, abs(float(np.dot(
-            rope_t / np.linalg.norm(rope_t), tc))))))
+        turn = turn_to_long_middle(twin, i)
         cost = turn + 100.0 * float(np.linalg.norm(t.vertices[i, :2] - pc))
         if best is None or cost < best[0]:
             best = (cost, i, turn)
@@ -96,11 +102,7 @@ def anchor(seeds: list[int]) -> None:
             with MujocoBackend("trapezoid", seed) as twin:
                 if label == "gasket middle":
                     vertex = 20
-                    t = twin.truth()
-                    rope_t = t.vertices[21, :2] - t.vertices[19, :2]
-                    tc = t.channel.tangent_at(LONG_MIDDLE, t.pose)
-                    turn = math.degrees(math.acos(min(1.0, abs(float(np.dot(
-                        rope_t / np.linalg.norm(rope_t), tc))))))
+                    turn = turn_to_long_middle(twin, vertex)
                 else:
                     vertex, turn = least_turn_vertex(twin)
                 lay_and_press(twin, vertex)
