@@ -9,7 +9,9 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator
+from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, PrivateAttr
+
+from bt_gasket.geometry.channels import ChannelKind
 
 FRAME = "/frame"
 CHANNEL = "/channel"
@@ -44,9 +46,13 @@ class ChannelPose(_Model):
 
 
 class ChannelEstimate(_Model):
-    """Where the channel is, in world metres, as perception sees it."""
+    """Where the channel is, in world metres, as perception sees it.
 
-    kind: Literal["straight", "curved", "trapezoid"]
+    `bt_gasket.planning.ChannelPath.of(estimate)` is its path for planning and the skills,
+    built once per estimate (kept in `_path`; assigning a field drops it).
+    """
+
+    kind: ChannelKind
     pose: ChannelPose
     centreline: Points  # ordered; open: endpoint to endpoint; closed: from long-side corner 0
     length: float
@@ -54,9 +60,18 @@ class ChannelEstimate(_Model):
     rim_height: float  # from the channel definition of this kind, m
     endpoints: Points | None = None  # open channels, (2,2)
     corners: Points | None = None  # closed channels, (4,2), perimeter order from corner 0
+    # closed channels: the index into centreline of each corner (corners[i] is
+    # centreline[corner_index[i]]), so the sides need no projection; None: not known
+    corner_index: list[int] | None = None
     segments: list[Points] = Field(default_factory=list)  # trapezoid sides in perimeter order
     segment_names: list[str] = Field(default_factory=list)
     score: float = 1.0  # template overlap (IoU) in [0, 1]
+    _path: object = PrivateAttr(default=None)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        super().__setattr__(name, value)
+        if not name.startswith("_"):
+            self._path = None
 
 
 class GasketEstimate(_Model):

@@ -1,115 +1,17 @@
-"""The paper's outcome measures, as pure functions of (gasket vertices, ChannelDef, Pose2D).
+"""Deprecated: the outcome measures moved to bt_gasket.evaluation.truth (removed next release)."""
 
-* alignment: the share of gasket length whose centreline lies over the channel in top view,
-  within half the inner width of the channel centreline;
-* insertion: the share that is aligned and inside the groove, its top no higher than the rim
-  plus INSERTION_TOLERANCE;
-* coverage (beyond the paper): the share of channel length that holds inserted gasket, since
-  the task is to fill the whole channel and a gasket bunched in half of it is not done;
-* the paper's four bins, 0-25, 25-50, 50-75 and 75-100 % (Table 1).
-
-Shares of length are taken over points resampled evenly along the polyline, so a coarse or
-uneven vertex spacing does not weight some stretches more than others.
-"""
-
-from __future__ import annotations
-
-from dataclasses import asdict, dataclass
+import warnings
 
 import numpy as np
 
-from bt_gasket.geometry.channels import ChannelDef, GasketSpec, Pose2D
+from bt_gasket.evaluation.truth import *  # noqa: F403
+from bt_gasket.evaluation.truth import SAMPLES
+from bt_gasket.geometry.paths import resample
 
-INSERTION_TOLERANCE = 0.001  # m above the rim that still counts as inside the groove
-SAMPLES = 400
-BINS = ("0-25", "25-50", "50-75", "75-100")
-
-
-@dataclass(frozen=True)
-class Outcome:
-    alignment: float
-    insertion: float
-    coverage: float
-    alignment_bin: str
-    insertion_bin: str
-
-    def as_dict(self) -> dict[str, float | str]:
-        return asdict(self)
-
-
-def percent_bin(fraction: float) -> str:
-    """The paper's bin of a fraction: [0, .25) -> "0-25", ..., [.75, 1] -> "75-100"."""
-    return BINS[min(int(np.clip(fraction, 0.0, 1.0) * 4), 3)]
+warnings.warn("bt_gasket.metrics is deprecated; import from bt_gasket.evaluation.truth",
+              DeprecationWarning, stacklevel=2)
 
 
 def resample_polyline(points: np.ndarray, n: int = SAMPLES, closed: bool = False) -> np.ndarray:
-    """n points evenly spaced in arc length along a polyline (N,D)."""
-    pts = np.asarray(points, dtype=float)
-    if closed:
-        pts = np.vstack([pts, pts[:1]])
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    d = np.linspace(0.0, cum[-1], n, endpoint=not closed)
-    return np.column_stack([np.interp(d, cum, pts[:, k]) for k in range(pts.shape[1])])
-
-
-def lateral_offsets(points_xy: np.ndarray, channel: ChannelDef, pose: Pose2D) -> np.ndarray:
-    """Distance in top view from each point to the channel centreline (N,)."""
-    local = pose.inverse_apply(np.asarray(points_xy, dtype=float)[:, :2])
-    line = channel.polyline()
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    rel = local[:, None, :] - a[None]
-    t = np.clip(np.einsum("nmk,mk->nm", rel, ab) / np.einsum("mk,mk->m", ab, ab), 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(local[:, None, :] - closest, axis=2).min(axis=1)
-
-
-def aligned_mask(points: np.ndarray, channel: ChannelDef, pose: Pose2D) -> np.ndarray:
-    return lateral_offsets(points, channel, pose) <= channel.inner_width / 2
-
-
-def inserted_mask(points: np.ndarray, channel: ChannelDef, pose: Pose2D,
-                  gasket_radius: float = GasketSpec().diameter / 2,
-                  tolerance: float = INSERTION_TOLERANCE) -> np.ndarray:
-    pts = np.asarray(points, dtype=float)
-    top = pts[:, 2] + gasket_radius
-    return aligned_mask(pts, channel, pose) & (top <= channel.height + tolerance)
-
-
-def alignment(vertices: np.ndarray, channel: ChannelDef, pose: Pose2D) -> float:
-    """Share of gasket length lying over the channel groove in top view."""
-    pts = resample_polyline(vertices)
-    return float(np.mean(aligned_mask(pts, channel, pose)))
-
-
-def insertion(vertices: np.ndarray, channel: ChannelDef, pose: Pose2D,
-              gasket_radius: float = GasketSpec().diameter / 2,
-              tolerance: float = INSERTION_TOLERANCE) -> float:
-    """Share of gasket length that is aligned and no higher than the rim plus tolerance."""
-    pts = resample_polyline(vertices)
-    return float(np.mean(inserted_mask(pts, channel, pose, gasket_radius, tolerance)))
-
-
-def coverage(vertices: np.ndarray, channel: ChannelDef, pose: Pose2D,
-             gasket_radius: float = GasketSpec().diameter / 2,
-             tolerance: float = INSERTION_TOLERANCE) -> float:
-    """Share of channel length with inserted gasket within one groove width of it."""
-    pts = resample_polyline(vertices)
-    held = pts[inserted_mask(pts, channel, pose, gasket_radius, tolerance)][:, :2]
-    if len(held) == 0:
-        return 0.0
-    line = resample_polyline(channel.vertices, SAMPLES, closed=channel.closed)
-    line_world = pose.apply(line)
-    d = np.linalg.norm(line_world[:, None, :] - held[None, :, :], axis=2).min(axis=1)
-    return float(np.mean(d <= channel.inner_width))
-
-
-def outcome(vertices: np.ndarray, channel: ChannelDef, pose: Pose2D,
-            gasket_radius: float = GasketSpec().diameter / 2,
-            tolerance: float = INSERTION_TOLERANCE) -> Outcome:
-    """All three measures and the two bins of the paper's Table 1."""
-    a = alignment(vertices, channel, pose)
-    i = insertion(vertices, channel, pose, gasket_radius, tolerance)
-    c = coverage(vertices, channel, pose, gasket_radius, tolerance)
-    return Outcome(a, i, c, percent_bin(a), percent_bin(i))
+    """Deprecated: bt_gasket.geometry.paths.resample(points, n, closed=closed)."""
+    return resample(points, n, closed=closed)

@@ -7,10 +7,10 @@ The twin's module goes first: it picks MuJoCo's GL backend before MuJoCo is impo
 from __future__ import annotations
 
 import bt_gasket.backends.mujoco.backend
+import bt_gasket.evaluation.vision
 import bt_gasket.executive
 import bt_gasket.perception
-import bt_gasket.trials
-import bt_gasket.vision_metrics  # noqa: F401
+import bt_gasket.trials  # noqa: F401
 from bt_gasket.tree.registry import default_registry
 
 default_registry()  # imports every skill module now, in the fork server

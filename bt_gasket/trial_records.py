@@ -20,7 +20,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bt_gasket.errors import ConfigError
-from bt_gasket.metrics import BINS, percent_bin
+from bt_gasket.evaluation.truth import BINS, percent_bin
 
 RECORDS_FILE = "trials.jsonl"
 BIN_LABELS: tuple[str, ...] = BINS  # the paper's quartiles: "0-25", ..., "75-100" (percent)

@@ -318,7 +318,7 @@ def _perceive_channel_before(backend: Any, record: dict[str, Any]) -> Any:
 def _vision(overhead: Any, front: Any, task: TrialTask, channel_before: Any,
             record: dict[str, Any]) -> dict[str, Any]:
     try:
-        from bt_gasket.vision_metrics import score_frames
+        from bt_gasket.evaluation.vision import score_frames
 
         score = score_frames(overhead, front, task.channel, channel_before)
     except Exception as exc:

@@ -1,15 +1,16 @@
 """PickPlace: grasp the gasket at fraction s and lay it on the channel's point s.
 
 The poses come only from /gasket, /channel and the channel definition's dimensions. Two
-choices decide most picks (twin_spike.md: jaws landing on the wall caused most misses): a
+choices decide most picks (on the twin, jaws landing on the wall caused most misses): a
 gasket point lying beside the channel body is picked a little further along the gasket, where
 the open jaws clear the wall, and the place point moves by the same arc length; the grasp
-height follows where the point lies (table, channel top, or already in the mouth).
+height follows where the point lies (table, channel top, or already in the mouth). The
+geometry of both is bt_gasket.planning.grasp.
 """
 
 from __future__ import annotations
 
-import math
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import ClassVar
@@ -20,15 +21,20 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
-from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
-from bt_gasket.planning import (
+from bt_gasket.geometry.channels import GasketSpec, channel_def
+from bt_gasket.geometry.paths import covered
+from bt_gasket.planning.channel_path import (
     ChannelPath,
-    Polyline,
-    covered,
     gasket_flipped,
     gasket_fraction_at,
     gasket_path,
-    wrap_angle,
+)
+from bt_gasket.planning.grasp import (
+    Gripper,
+    clear_pick,
+    jaw_clearance,
+    pick_height,
+    pick_place_yaws,
 )
 from bt_gasket.skill import MotionSkill
 
@@ -72,10 +78,6 @@ class PickPlaceParams(BaseModel):
     aligned_tolerance: float = Field(0.006, gt=0, description="m: what counts as in the channel")
     aligned_span: float = Field(0.015, ge=0, description="m: ... there and this far before "
                                 "and after the point")
-
-
-class PickBlocked(ValueError):
-    """No pick point near the wanted one lets the open jaws clear the channel wall."""
 
 
 @dataclass(frozen=True)
@@ -153,89 +155,36 @@ class PickPlace(MotionSkill):
             g_safe += (1 if attempt % 2 else -1) * ((attempt + 1) // 2) * self.retry_shift / g_len
             g_safe = min(max(g_safe, margin), 1.0 - margin)
         rim = channel_est.rim_height
-        g_pick, offset, note = self._clear_pick(gasket, channel, spec.body_width / 2, g_safe,
-                                                flipped, margin, rim)
+        gripper = self.gripper()
+        g_pick, offset, note = clear_pick(gasket, channel, spec, g_safe, flipped, margin, rim,
+                                          gripper)
         u = channel.u(c, seg) + (g_pick - g) * g_len / c_len
         phys = 1.0 - g_pick if flipped else g_pick
         rope_xy = gasket.point(phys)
         t_gasket = gasket.tangent(phys) * (-1.0 if flipped else 1.0)
         across = np.array([-t_gasket[1], t_gasket[0]])
         pick_xy = rope_xy + offset * across
-        pick_z, where = self._pick_height(channel.distance(rope_xy), spec, rim)
-        t_channel = channel.tangent(u)
-        yaw_pick = wrap_angle(math.atan2(t_gasket[1], t_gasket[0]) + math.pi / 2)
-        turn = wrap_angle(math.atan2(t_channel[1], t_channel[0])
-                          - math.atan2(t_gasket[1], t_gasket[0]))
+        pick_z, where = pick_height(channel.distance(rope_xy), spec, rim, gripper)
+        yaw_pick, yaw_place = pick_place_yaws(t_gasket, channel.tangent(u))
         place_xy = channel.point(u)
         return Target(
             pick=Pose(float(pick_xy[0]), float(pick_xy[1]), pick_z, yaw_pick),
-            place=Pose(float(place_xy[0]), float(place_xy[1]), rim + p.place_dz,
-                       yaw_pick + turn),
+            place=Pose(float(place_xy[0]), float(place_xy[1]), rim + p.place_dz, yaw_place),
             gasket_s=g_pick, channel_u=u, note=f"pick {where}{note}",
         )
 
-    def _pick_height(self, lateral: float, spec: ChannelDef, rim: float) -> tuple[float, str]:
-        """TCP height for a rope whose axis lies lateral metres from the channel centreline."""
+    def gripper(self) -> Gripper:
+        """The params the grasp geometry uses."""
         p = self.params
-        if lateral <= spec.inner_width / 2:
-            return rim + p.mouth_grasp_dz, "in the mouth"
-        # only a rope wholly on the top face counts as on it: one beside the wall is on the
-        # table, and a wrong guess there would close the jaws a rim's height above it
-        if lateral <= spec.body_width / 2 - self.rope_radius - p.wall_margin:
-            return rim + p.grasp_z, "on the channel"
-        return p.grasp_z, "on the table"
+        return Gripper(jaw_opening=p.jaw_opening, pad_thickness=p.pad_thickness,
+                       pad_length=p.pad_length, wall_margin=p.wall_margin,
+                       max_pick_shift=p.max_pick_shift, grasp_z=p.grasp_z,
+                       mouth_grasp_dz=p.mouth_grasp_dz, rope_radius=self.rope_radius)
 
     def jaw_clearance(self, channel: ChannelPath, body_half: float, centre: np.ndarray,
                       across: np.ndarray, along: np.ndarray) -> float:
         """Least distance from the open pads' footprint to the channel body, m (< 0: on it)."""
-        p = self.params
-        reach = np.array([p.jaw_opening / 2, p.jaw_opening / 2 + p.pad_thickness / 2,
-                          p.jaw_opening / 2 + p.pad_thickness])
-        length = np.array([-p.pad_length / 2, 0.0, p.pad_length / 2])
-        pts = [centre + side * a * across + b * along
-               for side in (-1.0, 1.0) for a in reach for b in length]
-        clear = min(channel.distance(q) for q in pts) - body_half
-        # the pads may clear the body on both sides of it: then the jaws straddle the channel
-        # and close on its walls. Everything between the pads must be off the body too.
-        gap = [centre + a * across + b * along
-               for a in np.linspace(-reach[0], reach[0], 9) for b in length]
-        straddle = min(channel.distance(q) for q in gap) - body_half
-        return min(clear, straddle)
-
-    def _clear_pick(self, gasket: Polyline, channel: ChannelPath, body_half: float, g: float,
-                    flipped: bool, margin: float, rim: float) -> tuple[float, float, str]:
-        """(gasket fraction, tool offset across the rope, note) of a pick the jaws can reach.
-
-        The nearest fraction to g, and the smallest offset, whose open pads clear the channel
-        body; a rope on the channel (or in the mouth) is picked from above the rim, so any
-        point there is clear. Raises when none within max_pick_shift is.
-        """
-        p = self.params
-        max_off = max(p.jaw_opening / 2 - self.rope_radius - 0.002, 0.0)
-        offsets = sorted(np.linspace(-max_off, max_off, 7), key=abs)
-        step = 0.005
-        shifts = [0.0] + [k * sgn * step for k in range(1, int(p.max_pick_shift / step) + 1)
-                          for sgn in (1.0, -1.0)]
-        for shift in shifts:
-            s = g + shift / gasket.length
-            if not margin <= s <= 1.0 - margin:
-                continue
-            phys = 1.0 - s if flipped else s
-            xy = gasket.point(phys)
-            if self._pick_height(channel.distance(xy), channel_def(channel.estimate.kind),
-                                 rim)[0] >= rim:
-                return s, 0.0, ("" if shift == 0 else f", {1000 * abs(shift):.0f} mm along")
-            along = gasket.tangent(phys)
-            across = np.array([-along[1], along[0]])
-            for off in offsets:
-                centre = xy + off * across
-                if self.jaw_clearance(channel, body_half, centre, across, along) >= p.wall_margin:
-                    note = "" if shift == 0 and off == 0 else (
-                        f", {1000 * abs(shift):.0f} mm along and {1000 * off:+.0f} mm across"
-                        " to clear the wall")
-                    return s, float(off), note
-        raise PickBlocked(f"no pick within {1000 * p.max_pick_shift:.0f} mm of s={g:.3f} "
-                          "where the open jaws clear the channel wall")
+        return jaw_clearance(channel, body_half, centre, across, along, self.gripper())
 
     # --- motions ---------------------------------------------------------------------------
 
@@ -301,3 +250,14 @@ class PickPlace(MotionSkill):
         except ValueError:
             return None
         return seg, round(c, 6)
+
+
+def __getattr__(name: str) -> object:
+    """PickBlocked moved to bt_gasket.planning.grasp; the old path works for one release."""
+    if name == "PickBlocked":
+        from bt_gasket.planning import grasp
+
+        warnings.warn("skills.pick_place.PickBlocked is deprecated; import it from "
+                      "bt_gasket.planning.grasp", DeprecationWarning, stacklevel=2)
+        return grasp.PickBlocked
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

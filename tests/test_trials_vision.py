@@ -8,11 +8,11 @@ import cv2
 import numpy as np
 import pytest
 
-from bt_gasket.backends.base import CameraModel, Frame
+from bt_gasket.evaluation.vision import score_frames
 from bt_gasket.geometry import Pose2D, channel_def
+from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.perception.synthetic import draw_scene, overhead_camera
 from bt_gasket.perception.templates import fill_prism
-from bt_gasket.vision_metrics import score_frames
 
 R = 0.00635  # rope radius
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bt_gasket import metrics
+from bt_gasket.evaluation import truth as metrics
 from bt_gasket.geometry.channels import Pose2D, channel_def
 
 POSE = Pose2D(0.1, -0.05, math.radians(30))

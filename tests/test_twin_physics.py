@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from bt_gasket import metrics
 from bt_gasket.backends.base import Grasp, MoveTo, Pose, PressUntil, Release, Status
 from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.scenes import along_channel
@@ -23,6 +22,7 @@ from bt_gasket.backends.mujoco.script import (
     slide_along,
 )
 from bt_gasket.errors import SafetyLimitError, SimulationDivergedError
+from bt_gasket.evaluation import truth as metrics
 from bt_gasket.geometry.channels import Pose2D, straight
 
 pytestmark = pytest.mark.twin

@@ -14,7 +14,7 @@ from bt_gasket.blackboard import InsertionPlan, PickPlace, Press, SlideStep
 from bt_gasket.cli import main
 from bt_gasket.geometry.channels import INCH
 from bt_gasket.planning import ChannelPath, Polyline, gasket_flipped, make_plan
-from bt_gasket.zipper import choose_anchor, longest_side_middle, plan_zipper
+from bt_gasket.planning.zipper import choose_anchor, longest_side_middle, plan_zipper
 
 ROOT = Path(__file__).resolve().parent.parent
 LONG, MEDIUM, SHORT = 10 * INCH, 4.5 * INCH, 7.5 * INCH

@@ -16,13 +16,16 @@ press never overshoots by a tick's worth of travel, and no skill ever blocks a t
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-import numpy as np
 from py_trees.common import Status
 
-from bt_gasket.errors import SafetyLimitError
+# The value types of the protocol live in the geometry layer (perception uses them without a
+# backend); they are re-exported here because every backend speaks them.
+from bt_gasket.geometry.camera import CameraModel, Frame
+from bt_gasket.geometry.frames import Pose
+from bt_gasket.geometry.workspace import Workspace
 
 __all__ = [
     "Backend",
@@ -41,114 +44,6 @@ __all__ = [
     "Status",
     "Workspace",
 ]
-
-
-@dataclass(frozen=True)
-class Pose:
-    """Tool centre point: position in metres and yaw about the world z axis (tool points down)."""
-
-    x: float
-    y: float
-    z: float
-    yaw: float = 0.0
-
-    @property
-    def position(self) -> np.ndarray:
-        return np.array([self.x, self.y, self.z])
-
-    def moved(self, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0) -> Pose:
-        return Pose(self.x + dx, self.y + dy, self.z + dz, self.yaw)
-
-
-@dataclass(frozen=True)
-class Workspace:
-    """An axis-aligned box every commanded target must lie in (shared by all backends)."""
-
-    xmin: float
-    xmax: float
-    ymin: float
-    ymax: float
-    zmin: float
-    zmax: float
-
-    def contains(self, x: float, y: float, z: float) -> bool:
-        return (
-            self.xmin <= x <= self.xmax
-            and self.ymin <= y <= self.ymax
-            and self.zmin <= z <= self.zmax
-        )
-
-    def check(self, x: float, y: float, z: float, what: str = "target") -> None:
-        """Raise SafetyLimitError quoting the value and the box when a point lies outside."""
-        if not self.contains(x, y, z):
-            raise SafetyLimitError(
-                f"{what} ({x:.4f}, {y:.4f}, {z:.4f}) m is outside the workspace box "
-                f"x[{self.xmin}, {self.xmax}] y[{self.ymin}, {self.ymax}] "
-                f"z[{self.zmin}, {self.zmax}]"
-            )
-
-
-@dataclass
-class CameraModel:
-    """Pinhole camera: intrinsics K, image size, and the camera-to-world transform.
-
-    A real cell calibrated from point pairs may instead carry a pixel-to-table homography; it
-    then wins for `pixel_to_table`, and `world_to_pixel` uses its inverse for points on the
-    table plane.
-    """
-
-    K: np.ndarray  # 3x3 intrinsics
-    width: int
-    height: int
-    cam_to_world: np.ndarray = field(default_factory=lambda: np.eye(4))  # 4x4, OpenCV axes
-    homography: np.ndarray | None = None  # 3x3, pixel (u, v, 1) -> table (x, y, 1)
-    table_z: float = 0.0
-
-    def world_to_pixel(self, points: np.ndarray) -> np.ndarray:
-        """Project world points (N,3), or table points (N,2) at table_z, to pixels (N,2)."""
-        pts = np.atleast_2d(np.asarray(points, dtype=float))
-        if pts.shape[1] == 2:
-            pts = np.column_stack([pts, np.full(len(pts), self.table_z)])
-        if self.homography is not None:
-            hom = np.linalg.inv(self.homography) @ np.column_stack(
-                [pts[:, :2], np.ones(len(pts))]
-            ).T
-            return (hom[:2] / hom[2]).T
-        world_to_cam = np.linalg.inv(self.cam_to_world)
-        cam = world_to_cam[:3, :3] @ pts.T + world_to_cam[:3, 3:4]
-        uvw = self.K @ cam
-        return (uvw[:2] / uvw[2]).T
-
-    def pixel_to_table(self, pixels: np.ndarray, z: float | None = None) -> np.ndarray:
-        """Map pixels (N,2) to world points (N,2) on the horizontal plane at height z."""
-        uv = np.atleast_2d(np.asarray(pixels, dtype=float))
-        plane_z = self.table_z if z is None else z
-        if self.homography is not None:
-            hom = self.homography @ np.column_stack([uv, np.ones(len(uv))]).T
-            return (hom[:2] / hom[2]).T
-        rays_cam = np.linalg.inv(self.K) @ np.column_stack([uv, np.ones(len(uv))]).T
-        rot = self.cam_to_world[:3, :3]
-        origin = self.cam_to_world[:3, 3]
-        rays = rot @ rays_cam
-        t = (plane_z - origin[2]) / rays[2]
-        return (origin[:2, None] + rays[:2] * t).T
-
-    @property
-    def metres_per_pixel(self) -> float:
-        """Approximate ground sampling distance at the table plane, near the image centre."""
-        c = np.array([[self.width / 2, self.height / 2], [self.width / 2 + 1, self.height / 2]])
-        p = self.pixel_to_table(c)
-        return float(np.linalg.norm(p[1] - p[0]))
-
-
-@dataclass
-class Frame:
-    """One camera image (RGB uint8, HxWx3) with the model that maps its pixels to the world."""
-
-    image: np.ndarray
-    camera: CameraModel
-    stamp: float = 0.0
-    name: str = "overhead"
 
 
 # --- motions ------------------------------------------------------------------------------

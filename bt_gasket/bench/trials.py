@@ -15,11 +15,12 @@ import tempfile
 from pathlib import Path
 
 from bt_gasket.errors import ConfigError
+from bt_gasket.geometry.channels import CHANNEL_KINDS
 
 TREE_DIR = Path(__file__).resolve().parents[2] / "trees"
 PREFERRED = ("binary_plus.yaml", "binary.yaml",
              "unidirectional.yaml")
-CHANNELS = ("straight", "curved", "trapezoid")
+CHANNELS = CHANNEL_KINDS
 
 
 def bench_tree() -> Path:

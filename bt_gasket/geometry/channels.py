@@ -2,8 +2,8 @@
 
 The twin builds its walls from a definition, perception renders its template from the same
 definition, and planning walks its centreline, so a new channel shape is a new definition and
-no new code. Dimensions are the paper's (section "Channels and Gasket") and the authors' code
-(shared/reference/seed_code.md), converted from inches.
+no new code. Dimensions are the paper's (section "Channels and Gasket") and the authors' own
+channel files, converted from inches. `CHANNEL_KINDS` is the one list of the kinds.
 """
 
 from __future__ import annotations
@@ -14,30 +14,25 @@ from typing import Literal
 
 import numpy as np
 
+from bt_gasket.geometry.frames import Pose2D
+from bt_gasket.geometry.paths import cumulative_length
+
+__all__ = [
+    "CHANNEL_KINDS",
+    "INCH",
+    "ChannelDef",
+    "ChannelKind",
+    "GasketSpec",
+    "Pose2D",
+    "channel_def",
+    "curved",
+    "straight",
+    "trapezoid",
+]
+
 INCH = 0.0254
 ChannelKind = Literal["straight", "curved", "trapezoid"]
 CHANNEL_KINDS: tuple[ChannelKind, ...] = ("straight", "curved", "trapezoid")
-
-
-@dataclass(frozen=True)
-class Pose2D:
-    """Placement of a channel on the table: the centre of its centreline's bounding box."""
-
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-
-    def apply(self, points: np.ndarray) -> np.ndarray:
-        """Local (N,2) points -> world (N,2)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        rot = np.array([[c, -s], [s, c]])
-        return np.asarray(points, dtype=float) @ rot.T + np.array([self.x, self.y])
-
-    def inverse_apply(self, points: np.ndarray) -> np.ndarray:
-        """World (N,2) points -> local (N,2)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        rot = np.array([[c, -s], [s, c]])
-        return (np.asarray(points, dtype=float) - np.array([self.x, self.y])) @ rot
 
 
 @dataclass(frozen=True)
@@ -61,9 +56,7 @@ class ChannelDef:
     _cum: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        pts = self.polyline()
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
+        object.__setattr__(self, "_cum", cumulative_length(self.polyline()))
 
     @property
     def floor_z(self) -> float:
@@ -232,7 +225,7 @@ def channel_def(kind: str) -> ChannelDef:
     """The definition for a channel kind, with the allowed values in the error."""
     factories = {"straight": straight, "curved": curved, "trapezoid": trapezoid}
     if kind not in factories:
-        raise ValueError(f"unknown channel kind {kind!r}; expected one of {sorted(factories)}")
+        raise ValueError(f"unknown channel kind {kind!r}; expected one of {sorted(CHANNEL_KINDS)}")
     return factories[kind]()
 
 

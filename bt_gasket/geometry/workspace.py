@@ -1,7 +1,8 @@
-"""The table area a UR5 reaches with the tool pointing down, in the world frame of the cell.
+"""Where the tool may go: the workspace box, the reachable table area and the home pose.
 
-World origin: the centre of the workspace on the table surface, z up; the robot stands on the
-near edge (negative y), the front camera looks back at it from the far edge. A UR5 reaches
+The reachable area is what a UR5 reaches with the tool pointing down. World origin: the
+centre of the workspace on the table surface, z up; the robot stands on the near edge
+(negative y), the front camera looks back at it from the far edge. A UR5 reaches
 850 mm from its shoulder axis; with a vertical gripper about 150 mm long the usable radius on
 the table is about 0.80 m, and closer than about 0.22 m to the base the wrist folds into the
 upper arm. The usable area is that annulus cut by the 1.0 x 0.7 m rectangle the overhead
@@ -14,7 +15,36 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bt_gasket.backends.base import Pose, Workspace
+from bt_gasket.errors import SafetyLimitError
+from bt_gasket.geometry.frames import Pose
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """An axis-aligned box every commanded target must lie in (shared by all backends)."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+    zmin: float
+    zmax: float
+
+    def contains(self, x: float, y: float, z: float) -> bool:
+        return (
+            self.xmin <= x <= self.xmax
+            and self.ymin <= y <= self.ymax
+            and self.zmin <= z <= self.zmax
+        )
+
+    def check(self, x: float, y: float, z: float, what: str = "target") -> None:
+        """Raise SafetyLimitError quoting the value and the box when a point lies outside."""
+        if not self.contains(x, y, z):
+            raise SafetyLimitError(
+                f"{what} ({x:.4f}, {y:.4f}, {z:.4f}) m is outside the workspace box "
+                f"x[{self.xmin}, {self.xmax}] y[{self.ymin}, {self.ymax}] "
+                f"z[{self.zmin}, {self.zmax}]"
+            )
 
 
 @dataclass(frozen=True)

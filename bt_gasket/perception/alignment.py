@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from bt_gasket.backends.base import CameraModel
-from bt_gasket.geometry import Pose2D
+from bt_gasket.geometry.camera import CameraModel
+from bt_gasket.geometry.frames import Pose2D, wrap_angle
 from bt_gasket.perception.templates import Template, projector
 
 
@@ -159,8 +159,3 @@ def rigid_fit(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     rot = vt.T @ np.diag([1.0, d]) @ u.T
     return rot, cd - rot @ cs
 
-
-def wrap_angle(a: float) -> float:
-    """An angle in (-pi, pi]."""
-    w = math.remainder(a, 2 * math.pi)
-    return math.pi if w == -math.pi else w

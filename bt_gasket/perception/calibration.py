@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 import yaml
 
-from bt_gasket.backends.base import CameraModel
 from bt_gasket.errors import ConfigError
+from bt_gasket.geometry.camera import CameraModel
 
 __all__ = ["fit_homography", "load_camera", "read_point_pairs", "save_camera"]
 

@@ -18,9 +18,10 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from bt_gasket.backends.base import CameraModel, Frame
 from bt_gasket.blackboard import ChannelEstimate, ChannelPose
 from bt_gasket.geometry import ChannelDef, GasketSpec, Pose2D
+from bt_gasket.geometry.camera import CameraModel, Frame
+from bt_gasket.geometry.frames import wrap_angle
 from bt_gasket.perception import skeleton as sk
 from bt_gasket.perception.alignment import (
     Box,
@@ -29,7 +30,6 @@ from bt_gasket.perception.alignment import (
     min_area_box,
     overlap,
     refine,
-    wrap_angle,
 )
 from bt_gasket.perception.errors import BadImage, ChannelNotFound, ChannelOutOfView
 from bt_gasket.perception.segmentation import (
@@ -301,6 +301,7 @@ def channel_estimate(channel: ChannelDef, pose: Pose2D, score: float,
     model_corners = channel.point_at(np.array(channel.corner_fractions()), pose)
     idx = [int(np.argmin(np.linalg.norm(centreline - c, axis=1))) for c in model_corners]
     estimate.corners = centreline[idx]
+    estimate.corner_index = idx
     segments = []
     for i, start in enumerate(idx):
         end = idx[(i + 1) % len(idx)]

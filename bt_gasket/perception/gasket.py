@@ -7,16 +7,16 @@ of the image, crossing itself or forming a loop, or much shorter than the gasket
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from scipy.signal import savgol_filter
 
-from bt_gasket.backends.base import CameraModel, Frame
 from bt_gasket.blackboard import ChannelEstimate, GasketEstimate
 from bt_gasket.geometry import GasketSpec, Pose2D
+from bt_gasket.geometry.camera import CameraModel, Frame
+from bt_gasket.geometry.paths import resample
 from bt_gasket.perception import skeleton as sk
 from bt_gasket.perception.channel import pixel_scale
 from bt_gasket.perception.errors import (
@@ -136,7 +136,7 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
             f"{spec.length * 1000:.0f} mm gasket: is something else white in view?")
     if _reverse(world, channel):
         world, path_px = world[::-1], path_px[::-1]
-    world = resample(world, 0.002)
+    world = resample(world, spacing=0.002)
     return GasketDetection(
         GasketEstimate(centreline=world, endpoints=np.vstack([world[0], world[-1]]),
                        length=length),
@@ -237,14 +237,3 @@ def _reverse(world: np.ndarray, channel: ChannelEstimate | None) -> bool:
         swap = np.linalg.norm(g1 - c0) + np.linalg.norm(g0 - c1)
         return bool(swap < keep)
     return bool((g1[0], g1[1]) < (g0[0], g0[1]))
-
-
-def resample(points: np.ndarray, spacing: float) -> np.ndarray:
-    """A polyline resampled every `spacing` m along its length, ends kept."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    if cum[-1] <= 0:
-        return points[:1]
-    n = max(2, math.ceil(cum[-1] / spacing) + 1)
-    d = np.linspace(0.0, cum[-1], n)
-    return np.column_stack([np.interp(d, cum, points[:, 0]), np.interp(d, cum, points[:, 1])])

@@ -13,8 +13,9 @@ import math
 import cv2
 import numpy as np
 
-from bt_gasket.backends.base import CameraModel, Frame
 from bt_gasket.blackboard import ChannelEstimate, InsertionPlan, PickPlace, Press, SlideStep
+from bt_gasket.geometry.camera import CameraModel, Frame
+from bt_gasket.geometry.paths import Polyline
 from bt_gasket.perception.channel import ChannelDetection
 from bt_gasket.perception.gasket import GasketDetection
 
@@ -111,15 +112,8 @@ def plan_points(channel: ChannelEstimate, plan: InsertionPlan) -> list[tuple[str
         line = channel.centreline
         if step.segment is not None and channel.segments:
             line = channel.segments[step.segment % len(channel.segments)]
-        out.append((f"{i}{step.op[0]}", _at_fraction(line, s)))
+        out.append((f"{i}{step.op[0]}", Polyline(line).point(s)))
     return out
-
-
-def _at_fraction(line: np.ndarray, s: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    d = float(np.clip(s, 0.0, 1.0)) * cum[-1]
-    return np.array([np.interp(d, cum, line[:, 0]), np.interp(d, cum, line[:, 1])])
 
 
 def _draw_plan(image: np.ndarray, camera: CameraModel, channel: ChannelEstimate,

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from bt_gasket.backends.base import Frame
 from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.errors import PerceptionError
+from bt_gasket.geometry.camera import Frame
 from bt_gasket.perception.channel import CentrelineSource, ChannelDetection, detect_channel
 from bt_gasket.perception.gasket import MIN_VISIBLE, GasketDetection, detect_gasket
 from bt_gasket.perception.segmentation import (

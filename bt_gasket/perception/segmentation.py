@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator
 
-from bt_gasket.backends.base import CameraModel
+from bt_gasket.geometry.camera import CameraModel
 from bt_gasket.perception.errors import BadImage
 
 Method = Literal["hsv", "edges"]

@@ -1,4 +1,4 @@
-"""One-pixel skeletons and their order: spur pruning, endpoints, junctions, graph walks.
+"""One-pixel skeletons and their order: endpoints, junctions, the main path, graph walks.
 
 The ordered centreline of a gasket or channel is the shortest 8-connected path between the
 skeleton's two endpoints (open) or around its loop (closed); a shortest path ignores the
@@ -52,16 +52,6 @@ def main_path(skel: np.ndarray, min_branch: int) -> tuple[np.ndarray, list[np.nd
     return path, [b for b in branches if len(b) >= min_branch]
 
 
-def prune_spurs(skel: np.ndarray, min_length: int) -> np.ndarray:
-    """The skeleton without side branches shorter than min_length px."""
-    path, branches = main_path(skel, min_length)
-    out = np.zeros_like(skel, dtype=bool)
-    for part in [path, *branches]:
-        if len(part):
-            out[part[:, 0], part[:, 1]] = True
-    return out
-
-
 def junctions(skel: np.ndarray) -> np.ndarray:
     """(K,2) pixels where three or more branches meet, after merging adjacent ones.
 
@@ -103,20 +93,6 @@ def _graph(skel: np.ndarray) -> tuple[coo_matrix, np.ndarray]:
     g = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
                    shape=(len(pix), len(pix)))
     return g, pix
-
-
-def shortest_path(skel: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
-    """(N,2) row, col pixels of the shortest 8-connected skeleton path from start to goal."""
-    g, pix = _graph(skel)
-    lookup = {tuple(p): i for i, p in enumerate(pix)}
-    s, t = lookup[tuple(start)], lookup[tuple(goal)]
-    dist, pred = dijkstra(g.tocsr(), indices=s, return_predecessors=True)
-    if not np.isfinite(dist[t]):
-        return np.empty((0, 2), np.int64)
-    order = [t]
-    while order[-1] != s:
-        order.append(pred[order[-1]])
-    return pix[order[::-1]]
 
 
 def order_open(skel: np.ndarray) -> np.ndarray:

@@ -12,8 +12,8 @@ import math
 import cv2
 import numpy as np
 
-from bt_gasket.backends.base import CameraModel, Frame
 from bt_gasket.geometry import ChannelDef, GasketSpec, Pose2D
+from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.perception.templates import fill_prism, to_fixed
 
 TABLE_RGB = (40, 130, 45)

@@ -15,8 +15,8 @@ from functools import cache
 import cv2
 import numpy as np
 
-from bt_gasket.backends.base import CameraModel
 from bt_gasket.geometry import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def
+from bt_gasket.geometry.camera import CameraModel
 
 SHIFT = 4  # fixed-point bits for sub-pixel polygon drawing
 

@@ -18,7 +18,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bt_gasket import metrics
 from bt_gasket.backends.base import Frame, Motion, MotionHandle, Pose
 from bt_gasket.backends.mujoco import motions
 from bt_gasket.backends.mujoco.cameras import Cameras, default_cameras
@@ -31,6 +30,7 @@ from bt_gasket.backends.mujoco.scenes import (
     sample_gasket,
 )
 from bt_gasket.errors import ConfigError, SimulationDivergedError
+from bt_gasket.evaluation import truth as metrics
 from bt_gasket.geometry.channels import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def
 from bt_gasket.geometry.workspace import HOME, REACHABLE, WORKSPACE
 

@@ -25,7 +25,6 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bt_gasket import metrics
 from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release, Slide
 from bt_gasket.backends.mujoco.backend import MujocoBackend
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
@@ -39,7 +38,10 @@ from bt_gasket.backends.mujoco.script import (
     slide_along,
 )
 from bt_gasket.errors import SafetyLimitError, SimulationDivergedError
+from bt_gasket.evaluation import truth as metrics
 from bt_gasket.geometry.channels import Pose2D, straight
+from bt_gasket.geometry.paths import resample
+from bt_gasket.planning.orders import STRATEGIES, open_order
 
 VARIANTS: tuple[dict[str, float], ...] = (
     {},
@@ -91,7 +93,7 @@ def channel_tests(params: TwinParams) -> dict[str, float]:
     out["press_contact_mm_from_rim"] = 1000 * (press.info.get("contact_z", math.nan) - ch.height)
     v = twin.truth().vertices
     out["press_seated_cm"] = 100 * float(
-        metrics.inserted_mask(metrics.resample_polyline(v), ch, pose, params.rope.radius).mean()
+        metrics.inserted_mask(resample(v, metrics.SAMPLES), ch, pose, params.rope.radius).mean()
         * params.rope.length)
     run_motion(twin, MoveTo(Pose(p[0], p[1], ch.height + 0.01, yaw)))
     path = ch.point_at(np.linspace(0.5, 0.9, 30), pose)
@@ -126,18 +128,11 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-# The authors' orders (seed_code.md, ur5/main.py with --num_points 8).
-_BINARY = [1 / 2, 1 / 4, 3 / 4, 1 / 8, 7 / 8, 3 / 8, 5 / 8]
-ORDERS = {
-    "unidirectional": [i / 8 for i in range(8)],
-    "binary": _BINARY,
-    "binary_plus": [1 / 2, 0.0, 1.0, *_BINARY[1:]],
-}
-SLIDES = {
-    "unidirectional": [(1.0, 0.0)],
-    "binary": [(0.5, 1.0), (0.5, 0.0)],
-    "binary_plus": [(0.5, 1.0), (0.5, 0.0)],
-}
+# The plans' own orders (bt_gasket.planning.orders, after the authors' code with 8 points;
+# unidirectional also places the far end, 1, where the authors' loop stopped at 7/8).
+ORDERS = {name: list(open_order(name).places) for name in STRATEGIES}
+PRESSES = {name: list(open_order(name).presses) for name in STRATEGIES}
+SLIDES = {name: list(open_order(name).slides) for name in STRATEGIES}
 
 
 def strategy_trial(strategy: str, seed: int, overrides: dict[str, float] | None = None,
@@ -161,9 +156,9 @@ def strategy_trial(strategy: str, seed: int, overrides: dict[str, float] | None 
         misses += not picked
         press_at(twin, ch, pose, s)
         home(twin)
-    # Reinforcing presses: i/8 for i = 0..8 after unidirectional and Binary+, the placement
-    # order after binary (the authors' code).
-    for s in _BINARY if strategy == "binary" else [i / 8 for i in range(9)]:
+    # Reinforcing presses, as the plans': i/8 for i = 0..8 after unidirectional and Binary+,
+    # the placement order after binary (the authors' code).
+    for s in PRESSES[strategy]:
         press_at(twin, ch, pose, s)
     for s0, s1 in SLIDES[strategy]:
         slide_along(twin, ch, pose, s0, s1)

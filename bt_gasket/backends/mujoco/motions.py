@@ -15,6 +15,8 @@ from py_trees.common import Status
 
 from bt_gasket.backends.base import Grasp, Home, Motion, MoveTo, PressUntil, Release, Slide
 from bt_gasket.errors import SafetyLimitError
+from bt_gasket.geometry.frames import wrap_angle as _wrap
+from bt_gasket.geometry.paths import cumulative_length
 
 if TYPE_CHECKING:
     from bt_gasket.backends.mujoco.backend import MujocoBackend
@@ -30,10 +32,6 @@ SLIDE_GAIN = 5e-4
 SLIDE_DROP = 0.012  # m the slide may sink below its first-contact height
 SLIDE_TURN_IN_PLACE = 0.2  # rad of yaw error above which a slide turns before moving on
 MAX_FORCE = 120.0  # N: a press or slide past this is stopped (a UR5's protective limit)
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 class Handle:
@@ -215,8 +213,7 @@ class SlideControl(Controller):
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         keep = np.concatenate([[True], seg > 1e-6])
         self.path = path[keep]
-        self.cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.path, axis=0),
-                                                                   axis=1))])
+        self.cum = cumulative_length(self.path)
         self.pos, self.yaw = twin.tool.commanded(twin.data)
         twin.tool.set_jaws(twin.data, twin.tool.close_target())
         self.phase = "align"

@@ -6,8 +6,9 @@ import argparse
 
 from bt_gasket.backends.base import Backend
 from bt_gasket.errors import ConfigError
+from bt_gasket.geometry.channels import CHANNEL_KINDS
 
-CHANNELS = ("straight", "curved", "trapezoid")
+CHANNELS = CHANNEL_KINDS
 
 
 def add_arguments(group: argparse._ArgumentGroup) -> None:

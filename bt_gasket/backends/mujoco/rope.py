@@ -12,6 +12,8 @@ import math
 import mujoco
 import numpy as np
 
+from bt_gasket.geometry.paths import resample  # noqa: F401  (defined here before)
+
 ROPE_NAME = "rope"
 
 
@@ -52,15 +54,6 @@ class RopeState:
 
     def max_speed(self, data: mujoco.MjData) -> float:
         return float(np.max(np.abs(data.qvel[self._v]))) if self.count else 0.0
-
-
-def resample(points: np.ndarray, n: int) -> np.ndarray:
-    """n points evenly spaced in arc length along a polyline (N,D)."""
-    pts = np.asarray(points, dtype=float)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    d = np.linspace(0.0, cum[-1], n)
-    return np.column_stack([np.interp(d, cum, pts[:, k]) for k in range(pts.shape[1])])
 
 
 def smooth_curve(rng: np.random.Generator, length: float, n: int,

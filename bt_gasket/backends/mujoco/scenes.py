@@ -15,6 +15,7 @@ import numpy as np
 from bt_gasket.backends.mujoco.rope import self_clearance, smooth_curve
 from bt_gasket.errors import ConfigError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
+from bt_gasket.geometry.paths import resample
 from bt_gasket.geometry.workspace import ReachableArea
 
 MAX_YAW = math.radians(45.0)
@@ -106,19 +107,6 @@ def along_channel(channel: ChannelDef, pose: Pose2D, n: int, length: float,
     if channel.closed and corner_passes:
         for _ in range(corner_passes):
             pts[1:-1] = 0.25 * pts[:-2] + 0.5 * pts[1:-1] + 0.25 * pts[2:]
-        pts = resample_xy(pts, n, length)
+        pts = resample(pts, n, length=length)
     return pts
 
-
-def resample_xy(points: np.ndarray, n: int, length: float) -> np.ndarray:
-    """n points at equal spacing length/(n-1) along a polyline, extending its last segment."""
-    p = np.asarray(points, dtype=float)
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    d = np.linspace(0.0, length, n)
-    out = np.column_stack([np.interp(d, cum, p[:, 0]), np.interp(d, cum, p[:, 1])])
-    beyond = d > cum[-1]
-    if np.any(beyond):
-        t = (p[-1] - p[-2]) / np.linalg.norm(p[-1] - p[-2])
-        out[beyond] = p[-1] + (d[beyond] - cum[-1])[:, None] * t
-    return out

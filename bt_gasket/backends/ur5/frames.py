@@ -14,12 +14,9 @@ import cv2
 import numpy as np
 
 from bt_gasket.backends.base import Pose
+from bt_gasket.geometry.frames import wrap_angle
 
 _TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
-
-
-def wrap_angle(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _rot_z(a: float) -> np.ndarray:

@@ -1,0 +1,172 @@
+"""Scoring from the cameras: alignment and insertion judged from the final images, so a real
+cell scores like the twin.
+
+The authors scored by the overlap of the gasket mask with the channel mask aligned to the
+overhead image (`evaluate_overhead.py`). Here, as there, perception finds and aligns the
+channel (in the image taken before the trial, when no gasket hides it); then along its
+centreline:
+
+- alignment is the share of the channel whose groove the overhead gasket mask covers;
+- insertion is the share that is aligned and, in the front image, shows no gasket above the
+  rim. From above a seated and a raised rope look alike, so height comes from the front
+  camera: a point at rim + a few mm that is gasket-white means the rope stands proud there.
+  Rays through such a point go on down to the table behind it; where they would meet gasket
+  the overhead image saw lying there, the point is ambiguous and left out of the estimate.
+
+`iou` is the authors' own number: gasket mask vs aligned groove mask, intersection over union.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from bt_gasket.blackboard import ChannelEstimate
+from bt_gasket.geometry.camera import Frame
+from bt_gasket.geometry.channels import channel_def
+from bt_gasket.geometry.paths import resample
+from bt_gasket.trial_records import VisionScore, bin_label
+
+__all__ = [
+    "ChannelLine",
+    "channel_line",
+    "covered_samples",
+    "groove_iou",
+    "raised_samples",
+    "score_frames",
+]
+
+SAMPLES = 160  # centreline samples: ~4 mm apart on a 26.5 in channel
+COVER_SHARE = 0.5  # of a groove-wide disc that must be gasket for the point to count aligned
+RAISED_HEIGHTS = (0.002, 0.004, 0.006)  # above the rim, m, probed in the front image
+RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
+ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
+NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
+
+
+@dataclass
+class ChannelLine:
+    """The aligned channel, as world samples along its centreline at rim height."""
+
+    points: np.ndarray  # (N, 2) world xy
+    rim: float
+    groove_width: float
+    closed: bool
+
+
+def score_frames(overhead: Frame, front: Frame | None, channel: str | None = None,
+                 estimate: ChannelEstimate | None = None) -> VisionScore:
+    """Score one final state from its overhead image (and front image, for insertion).
+
+    `estimate` is the channel as perceived before the trial (the channel is clamped to the
+    table, and a gasket seated in a thin channel hides much of its body from perception);
+    without it the channel is perceived in the final image itself.
+    """
+    from bt_gasket.perception import perceive_channel
+    from bt_gasket.perception.segmentation import check_image, segment, smooth
+
+    image = check_image(overhead.image)
+    if estimate is None:
+        estimate = perceive_channel(overhead)
+    if channel is not None and estimate.kind != channel:
+        return VisionScore(method="overhead+front",
+                           error=f"perception saw a {estimate.kind} channel, not {channel}")
+    line = channel_line(estimate)
+    gasket = segment(smooth(image)).gasket
+    covered = covered_samples(gasket, overhead, line)
+    alignment = float(covered.mean())
+    iou = groove_iou(gasket, overhead, line)
+    insertion = None
+    extra: dict[str, object] = {}
+    if front is not None:
+        front_gasket = segment(smooth(check_image(front.image))).gasket
+        raised, ambiguous = raised_samples(front_gasket, front, line, gasket, overhead)
+        judged = covered & ~ambiguous
+        extra["ambiguous"] = float(ambiguous[covered].mean()) if covered.any() else 0.0
+        if judged.any():
+            seated_share = float((judged & ~raised).sum() / judged.sum())
+            insertion = alignment * seated_share
+        else:
+            insertion = 0.0 if not covered.any() else None
+    return VisionScore(alignment=alignment, insertion=insertion,
+                       alignment_bin=bin_label(alignment), insertion_bin=bin_label(insertion),
+                       iou=iou, method="overhead+front" if front is not None else "overhead",
+                       **extra)
+
+
+def channel_line(estimate: ChannelEstimate) -> ChannelLine:
+    """Evenly spaced samples along an estimated centreline (wrapping when closed)."""
+    closed = bool(estimate.closed)
+    samples = resample(estimate.centreline, SAMPLES, closed=closed)
+    definition = channel_def(estimate.kind)
+    return ChannelLine(samples, float(estimate.rim_height), definition.inner_width, closed)
+
+
+def covered_samples(gasket: np.ndarray, frame: Frame, line: ChannelLine) -> np.ndarray:
+    """Per sample: is the groove there covered by gasket pixels in the overhead image?"""
+    cam = frame.camera
+    px = cam.world_to_pixel(np.column_stack([line.points, np.full(len(line.points), line.rim)]))
+    radius = max(1, round(line.groove_width / 2 / cam.metres_per_pixel))
+    disc = np.zeros((2 * radius + 1, 2 * radius + 1), np.uint8)
+    cv2.circle(disc, (radius, radius), radius, 1, thickness=-1)
+    share = cv2.filter2D(gasket.astype(np.float32), -1, disc.astype(np.float32) / disc.sum(),
+                         borderType=cv2.BORDER_CONSTANT)
+    return _lookup(share, px) >= COVER_SHARE
+
+
+def groove_iou(gasket: np.ndarray, frame: Frame, line: ChannelLine) -> float:
+    """The authors' score: IoU of the gasket mask with the aligned groove mask."""
+    cam = frame.camera
+    px = cam.world_to_pixel(np.column_stack([line.points, np.full(len(line.points), line.rim)]))
+    groove = np.zeros(gasket.shape, np.uint8)
+    width = max(1, round(line.groove_width / cam.metres_per_pixel))
+    cv2.polylines(groove, [np.round(px).astype(np.int32)], line.closed, 1, thickness=width)
+    g = groove.astype(bool)
+    union = (g | gasket).sum()
+    return float((g & gasket).sum() / union) if union else 0.0
+
+
+def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
+                   overhead_gasket: np.ndarray, overhead: Frame) -> tuple[np.ndarray, np.ndarray]:
+    """(raised, ambiguous) per sample, from the front image and the overhead gasket mask."""
+    cam = front.camera
+    n = len(line.points)
+    votes = np.zeros(n, int)
+    for dz in RAISED_HEIGHTS:
+        probe = np.column_stack([line.points, np.full(n, line.rim + dz)])
+        votes += _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
+    raised = votes >= RAISED_VOTES
+    ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
+    return raised, ambiguous
+
+
+def _background_gasket(line: ChannelLine, eye: np.ndarray, overhead_gasket: np.ndarray,
+                       overhead: Frame) -> np.ndarray:
+    """Per sample: would the front camera's ray past the probe meet gasket lying behind it?"""
+    top = line.rim + RAISED_HEIGHTS[0]
+    probe = np.column_stack([line.points, np.full(len(line.points), top)])
+    direction = probe - eye
+    # from the probe on, until the ray falls below a lying gasket's top
+    t_end = np.where(direction[:, 2] < 0, (ROPE_TOP - top) / direction[:, 2], 0.0)
+    ambiguous = np.zeros(len(probe), bool)
+    lying = cv2.erode(overhead_gasket.astype(np.uint8), np.ones((3, 3), np.uint8))
+    for frac in np.linspace(0.05, 1.0, 16):
+        beyond = probe + direction * (np.maximum(t_end, 0.0) * frac)[:, None]
+        # the rope's own neighbours in the groove lie below the ray this close to the probe
+        far_enough = np.linalg.norm(beyond[:, :2] - probe[:, :2], axis=1) > NEAR_SKIP
+        px = overhead.camera.world_to_pixel(np.column_stack([beyond[:, :2],
+                                                             np.full(len(beyond), ROPE_TOP)]))
+        ambiguous |= far_enough & (_lookup(lying.astype(np.float32), px) > 0.5)
+    return ambiguous
+
+
+def _lookup(image: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """Values of a single-channel image at pixel positions (nearest; 0 outside the image)."""
+    u = np.round(px[:, 0]).astype(int)
+    v = np.round(px[:, 1]).astype(int)
+    inside = (u >= 0) & (u < image.shape[1]) & (v >= 0) & (v < image.shape[0])
+    out = np.zeros(len(px), np.float32)
+    out[inside] = image[v[inside], u[inside]]
+    return out

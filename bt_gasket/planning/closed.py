@@ -1,0 +1,173 @@
+"""Plans for a closed channel of straight sides (the trapezoid), planned side by side.
+
+Each side is planned as a straight channel (`segment` is the side, `channel_s` the fraction
+within it); gasket fractions follow the perimeter, so the gasket wraps the whole channel.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from bt_gasket.blackboard import InsertionPlan, PickPlace, Press, SlideStep, Step
+from bt_gasket.planning.orders import CLOSED_DEPTH, STRATEGIES, Strategy, binary_fractions, levels
+
+
+@dataclass(frozen=True)
+class _Sides:
+    """Side lengths in perimeter order, and where each side starts as a perimeter fraction."""
+
+    lengths: tuple[float, ...]
+
+    @property
+    def starts(self) -> list[float]:
+        total = sum(self.lengths)
+        acc, out = 0.0, []
+        for length in self.lengths:
+            out.append(acc / total)
+            acc += length
+        return out
+
+    def u(self, side: int, s: float) -> float:
+        """Perimeter fraction of fraction s along side (unwrapped: the last side ends at 1)."""
+        return self.starts[side] + s * self.lengths[side] / sum(self.lengths)
+
+    def side_order(self) -> list[int]:
+        """The longest side, then the others by how far round the perimeter they lie from it.
+
+        For the trapezoid that is the paper's long, medium, medium, short (the "short" side
+        of the authors' code is the top, opposite the long side, where the gasket ends meet).
+        """
+        n = len(self.lengths)
+        long_side = max(range(n), key=lambda i: (round(self.lengths[i], 4), -i))
+        return sorted(range(n), key=lambda i: (min((i - long_side) % n, (long_side - i) % n),
+                                               (i - long_side) % n))
+
+
+def _gasket_s_centred(sides: _Sides, side: int, s: float, anchor: float) -> float:
+    """Gasket fraction at (side, s) when the gasket middle lies at perimeter fraction anchor."""
+    g = sides.u(side, s) - anchor + 0.5
+    return g - math.floor(g) if not math.isclose(g, 1.0) else 1.0
+
+
+def plan_closed(
+    strategy: Strategy,
+    side_lengths: Sequence[float],
+    depth: float = CLOSED_DEPTH,
+    corner_guard: bool = False,
+) -> InsertionPlan:
+    """The plan for a closed channel of straight sides (the trapezoid), side by side.
+
+    unidirectional: sides in perimeter order from corner 0 with the gasket's end 0 there;
+    per side pick-place from its start to its end (the long side at depth/2 spacing, as the
+    authors' 8 points), then presses at those points, then a slide end -> start.
+    binary / binary_plus: the gasket middle goes to the middle of the longest side; sides
+    longest first, then the medium ones, then the short one (where the two gasket ends meet);
+    per side pick-place, presses, slides, as the authors' `trapezoid_channel.py`.
+    corner_guard (ours, not the paper's): before moving round a corner press both sides of
+    it, shift-place near corners of finished sides, and re-press the middle of each finished
+    neighbouring side (the paper's trapezoid failure was unseating them there).
+    """
+    sides = _Sides(tuple(float(x) for x in side_lengths))
+    n_sides = len(sides.lengths)
+    if n_sides < 3:
+        raise ValueError(f"a closed channel needs at least 3 sides, got {n_sides}")
+    n_levels = levels(depth)
+    order = sides.side_order()
+    long_side = order[0]
+    steps: list[Step] = []
+    done: list[int] = []
+    if strategy == "unidirectional":
+        order = list(range(long_side, n_sides)) + list(range(long_side))
+    elif strategy not in ("binary", "binary_plus"):
+        raise ValueError(f"unknown strategy {strategy!r}; expected one of {list(STRATEGIES)}")
+    anchor = sides.u(long_side, 0.5)
+    short_side = order[-1]
+    for side in order:
+        places, presses, slides = _side_steps(strategy, side, long_side, short_side, n_levels,
+                                              first=not done)
+        for s, end in places:
+            if strategy == "unidirectional":
+                g = sides.u(side, s) - sides.u(long_side, 0.0)
+                g = g + 1.0 if g < 0 else g
+            elif end is not None:
+                g = float(end)
+            else:
+                g = _gasket_s_centred(sides, side, s, anchor)
+            shift = corner_guard and _near_finished_corner(sides, side, s, done)
+            steps.append(PickPlace(gasket_s=round(g, 6), channel_s=s, segment=side, shift=shift))
+        if corner_guard:
+            steps += _corner_presses(sides, side, done)
+        steps += [Press(channel_s=s, segment=side) for s in presses]
+        steps += [SlideStep(from_s=a, to_s=b, segment=side) for a, b in slides]
+        done.append(side)
+    return InsertionPlan(strategy=strategy, steps=steps)
+
+
+def _side_steps(
+    strategy: Strategy, side: int, long_side: int, short_side: int, levels: int, first: bool
+) -> tuple[list[tuple[float, int | None]], list[float], list[tuple[float, float]]]:
+    """(placements as (s, gasket end or None), presses, slides) for one side."""
+    if strategy == "unidirectional":
+        n = 2 ** (levels + 1) if side == long_side else 2**levels
+        start = 0 if first else 1
+        pts = [i / n for i in range(start, n + 1)]
+        return [(s, None) for s in pts], pts, [(1.0, 0.0)]
+    depth = 2.0**-levels
+    if strategy == "binary":
+        pts = binary_fractions(depth)
+        if side == short_side:
+            # the two gasket ends meet at the middle of the short side
+            return [(0.5, 1), (0.5, 0)] + [(s, None) for s in pts[1:]], pts, [(0.5, 1.0),
+                                                                             (0.5, 0.0)]
+        return [(s, None) for s in pts], pts, [(0.5, 1.0), (0.5, 0.0)]
+    # binary_plus, after the authors' hybrid trapezoid
+    if side == long_side:
+        pts = [0.5, *binary_fractions(depth)[1:], 0.0, 1.0]
+        return [(s, None) for s in pts], sorted(pts), [(0.5, 1.0), (0.5, 0.0)]
+    if side == short_side:
+        quarter = binary_fractions(depth)[1:]
+        places = [(s, None) for s in quarter] + [(0.5, 1), (0.5, 0)]
+        return places, sorted([*quarter, 0.5]), [(0.5, 0.0), (0.5, 1.0)]
+    # a medium side: its middle, then its corner that is not placed yet (the far one)
+    far = 1.0 if side == (long_side + 1) % 4 else 0.0
+    pts = [0.5, far]
+    slide = (0.0, 1.0) if far == 1.0 else (1.0, 0.0)
+    return [(s, None) for s in pts], sorted(pts), [slide]
+
+
+CORNER_ZONE = 0.08  # m: a placement this close to a finished corner is shift-placed
+CORNER_PRESS = 0.02  # m: corner presses land this far from the corner on each side
+
+
+def _neighbours(side: int, n_sides: int) -> tuple[int, int]:
+    """(the side that ends at this side's s=0 corner, the side that starts at its s=1)."""
+    return (side - 1) % n_sides, (side + 1) % n_sides
+
+
+def _near_finished_corner(sides: _Sides, side: int, s: float, done: Iterable[int]) -> bool:
+    before, after = _neighbours(side, len(sides.lengths))
+    done = set(done)
+    length = sides.lengths[side]
+    return (s * length <= CORNER_ZONE and before in done) or (
+        (1 - s) * length <= CORNER_ZONE and after in done)
+
+
+def _corner_presses(sides: _Sides, side: int, done: Sequence[int]) -> list[Step]:
+    """Both sides of each corner this side shares with a finished side, then their middles."""
+    before, after = _neighbours(side, len(sides.lengths))
+
+    def near(of: int, end: float) -> float:
+        frac = CORNER_PRESS / sides.lengths[of]
+        return round(1.0 - frac if end == 1.0 else frac, 4)
+
+    steps: list[Step] = []
+    if before in done:
+        steps += [Press(channel_s=near(before, 1.0), segment=before),
+                  Press(channel_s=near(side, 0.0), segment=side)]
+    if after in done and after != before:
+        steps += [Press(channel_s=near(side, 1.0), segment=side),
+                  Press(channel_s=near(after, 0.0), segment=after)]
+    steps += [Press(channel_s=0.5, segment=n) for n in dict.fromkeys((before, after)) if n in done]
+    return steps

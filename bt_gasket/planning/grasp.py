@@ -1,0 +1,124 @@
+"""Grasp geometry for a pick-place: the grasp height, the open jaws' clearance from the channel
+body, the nearest pick the jaws can reach, and the tool's yaws.
+
+Pure functions of the perceived paths and the gripper's dimensions. Jaws landing on the
+channel wall caused most missed picks on the twin, so a gasket point lying beside the body is
+picked a little further along the gasket (or a little across it), where the open pads clear
+the wall; the caller moves the place point by the same arc length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bt_gasket.geometry.channels import ChannelDef, GasketSpec
+from bt_gasket.geometry.frames import wrap_angle
+from bt_gasket.geometry.paths import Polyline
+
+PICK_SHIFT_STEP = 0.005  # m along the gasket between the picks tried
+PICK_OFFSETS = 7  # tool offsets across the rope tried at each, nearest the rope first
+ROPE_CLEARANCE = 0.002  # m the open jaw keeps from the rope when offset across it
+
+
+class PickBlocked(ValueError):
+    """No pick point near the wanted one lets the open jaws clear the channel wall."""
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """The open gripper and the pick rules, as the grasp geometry needs them (metres).
+
+    Defaults are the twin's gripper and the PickPlace skill's defaults.
+    """
+
+    jaw_opening: float = 0.048  # open gap between the pads
+    pad_thickness: float = 0.008  # each pad, across the rope
+    pad_length: float = 0.024  # each pad, along the rope
+    wall_margin: float = 0.004  # extra room kept from the wall
+    max_pick_shift: float = 0.08  # how far along the gasket a pick may move
+    grasp_z: float = 0.003  # TCP height picking a rope on the table
+    mouth_grasp_dz: float = 0.0015  # TCP above the rim picking a rope resting in the mouth
+    rope_radius: float = GasketSpec().diameter / 2
+
+
+def pick_height(lateral: float, spec: ChannelDef, rim: float,
+                gripper: Gripper) -> tuple[float, str]:
+    """(TCP height, where) for a rope whose axis lies lateral metres from the centreline."""
+    if lateral <= spec.inner_width / 2:
+        return rim + gripper.mouth_grasp_dz, "in the mouth"
+    # only a rope wholly on the top face counts as on it: one beside the wall is on the
+    # table, and a wrong guess there would close the jaws a rim's height above it
+    if lateral <= spec.body_width / 2 - gripper.rope_radius - gripper.wall_margin:
+        return rim + gripper.grasp_z, "on the channel"
+    return gripper.grasp_z, "on the table"
+
+
+def jaw_clearance(channel: Polyline, body_half: float, centre: np.ndarray, across: np.ndarray,
+                  along: np.ndarray, gripper: Gripper) -> float:
+    """Least distance from the open pads' footprint to the channel body, m (< 0: on it).
+
+    The pads may clear the body on both sides of it: then the jaws straddle the channel and
+    close on its walls, so everything between the pads must be off the body too.
+    """
+    half = gripper.jaw_opening / 2
+    reach = np.array([half, half + gripper.pad_thickness / 2, half + gripper.pad_thickness])
+    length = np.array([-gripper.pad_length / 2, 0.0, gripper.pad_length / 2])
+    pads = [centre + side * a * across + b * along
+            for side in (-1.0, 1.0) for a in reach for b in length]
+    gap = [centre + a * across + b * along
+           for a in np.linspace(-reach[0], reach[0], 9) for b in length]
+    distances = channel.distances(np.array(pads + gap))
+    clear = float(np.min(distances[: len(pads)])) - body_half
+    straddle = float(np.min(distances[len(pads):])) - body_half
+    return min(clear, straddle)
+
+
+def clear_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, flipped: bool,
+               margin: float, rim: float, gripper: Gripper) -> tuple[float, float, str]:
+    """(gasket fraction, tool offset across the rope, note) of a pick the jaws can reach.
+
+    The nearest fraction to g, and the smallest offset, whose open pads clear the channel
+    body; a rope on the channel (or in the mouth) is picked from above the rim, so any point
+    there is clear. `flipped`: the perceived gasket runs against the plan's fractions.
+    Raises PickBlocked when no pick within max_pick_shift is clear.
+    """
+    body_half = spec.body_width / 2
+    max_off = max(gripper.jaw_opening / 2 - gripper.rope_radius - ROPE_CLEARANCE, 0.0)
+    offsets = sorted(np.linspace(-max_off, max_off, PICK_OFFSETS), key=abs)
+    step = PICK_SHIFT_STEP
+    shifts = [0.0] + [k * sgn * step for k in range(1, int(gripper.max_pick_shift / step) + 1)
+                      for sgn in (1.0, -1.0)]
+    for shift in shifts:
+        s = g + shift / gasket.length
+        if not margin <= s <= 1.0 - margin:
+            continue
+        phys = 1.0 - s if flipped else s
+        xy = gasket.point(phys)
+        if pick_height(channel.distance(xy), spec, rim, gripper)[0] >= rim:
+            return s, 0.0, ("" if shift == 0 else f", {1000 * abs(shift):.0f} mm along")
+        along = gasket.tangent(phys)
+        across = np.array([-along[1], along[0]])
+        for off in offsets:
+            centre = xy + off * across
+            if jaw_clearance(channel, body_half, centre, across, along,
+                             gripper) >= gripper.wall_margin:
+                note = "" if shift == 0 and off == 0 else (
+                    f", {1000 * abs(shift):.0f} mm along and {1000 * off:+.0f} mm across"
+                    " to clear the wall")
+                return s, float(off), note
+    raise PickBlocked(f"no pick within {1000 * gripper.max_pick_shift:.0f} mm of s={g:.3f} "
+                      "where the open jaws clear the channel wall")
+
+
+def pick_place_yaws(gasket_tangent: np.ndarray,
+                    channel_tangent: np.ndarray) -> tuple[float, float]:
+    """(pick yaw, place yaw): the jaws close across the rope (yaw = heading + pi/2, the tool
+    convention of the Backend protocol), then turn with it from the rope's heading onto the
+    channel's, by that difference wrapped to [-pi, pi)."""
+    heading = math.atan2(gasket_tangent[1], gasket_tangent[0])
+    yaw_pick = wrap_angle(heading + math.pi / 2)
+    turn = wrap_angle(math.atan2(channel_tangent[1], channel_tangent[0]) - heading)
+    return yaw_pick, yaw_pick + turn
