@@ -1,6 +1,9 @@
-"""The strategies' exact orders (paper section 3, the authors' code), and re-planning."""
+"""The strategies' exact orders (paper section 3, the authors' code), re-planning, the
+estimate's path and the pick-place's grasp geometry."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -22,10 +25,19 @@ from bt_gasket.planning import (
     gasket_fraction_at,
     make_plan,
     misplaced_placements,
+    open_order,
     plan_closed,
     plan_open,
     replan,
     unidirectional_fractions,
+)
+from bt_gasket.planning.grasp import (
+    Gripper,
+    PickBlocked,
+    clear_pick,
+    jaw_clearance,
+    pick_height,
+    pick_place_yaws,
 )
 
 E = 1 / 8
@@ -227,3 +239,104 @@ def test_slide_paths_follow_the_side() -> None:
     assert len(pts) > 10
     assert np.allclose(pts[:, 1], pts[0, 1])  # the long side is straight along x
     assert np.linalg.norm(pts[-1] - pts[0]) == pytest.approx(TRAPEZOID[0] / 2, abs=1e-6)
+
+
+# --- the estimate's path: built once, sides from perception's corner indices --------------
+
+
+def test_channel_path_is_built_once_per_estimate_and_dropped_on_change() -> None:
+    est = _estimate("trapezoid")
+    path = ChannelPath.of(est)
+    assert ChannelPath.of(est) is path
+    est.score = 0.9  # any field assignment may change the geometry: build afresh
+    assert ChannelPath.of(est) is not path
+    copy = est.model_copy()
+    assert ChannelPath.of(copy) is not ChannelPath.of(est)
+    assert ChannelPath.of(copy).estimate is copy
+
+
+def test_corner_indices_give_the_sides_bit_for_bit_without_projection() -> None:
+    from bt_gasket.geometry import Pose2D
+    from bt_gasket.perception.channel import channel_estimate
+
+    est = channel_estimate(channel_def("trapezoid"), Pose2D(0.05, -0.02, 0.4), 0.95)
+    assert est.corner_index is not None and len(est.corner_index) == 4
+    assert np.array_equal(est.centreline[est.corner_index], est.corners)
+    projected = est.model_copy(update={"corner_index": None})
+    assert ChannelPath.of(est).side_lengths() == ChannelPath.of(projected).side_lengths()
+    assert ChannelPath.of(est).side_lengths() == pytest.approx(list(TRAPEZOID), abs=2e-3)
+
+
+# --- grasp geometry (planning/grasp.py) --------------------------------------------------
+
+GRIP = Gripper()
+STRAIGHT = channel_def("straight")
+BODY_HALF = STRAIGHT.body_width / 2  # 34.04 mm
+
+
+def _straight_path() -> ChannelPath:
+    return ChannelPath.of(_estimate("straight"))  # along +x at y = 0.1
+
+
+def _rope_at(dy: float) -> Polyline:
+    xs = np.linspace(0.2, 0.8, 301)
+    return Polyline(np.column_stack([xs, np.full_like(xs, 0.1 + dy)]))
+
+
+def test_pick_height_follows_where_the_rope_lies() -> None:
+    rim = STRAIGHT.height
+    assert pick_height(0.003, STRAIGHT, rim, GRIP) == (rim + GRIP.mouth_grasp_dz, "in the mouth")
+    assert pick_height(0.02, STRAIGHT, rim, GRIP) == (rim + GRIP.grasp_z, "on the channel")
+    # 25 mm: the rope's edge would hang over the wall (34.04 - 6.35 - 4 = 23.7 mm)
+    assert pick_height(0.025, STRAIGHT, rim, GRIP) == (GRIP.grasp_z, "on the table")
+
+
+def test_jaw_clearance_of_open_pads_beside_and_over_the_channel() -> None:
+    channel = _straight_path()
+    across, along = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+    # 100 mm beside: the inner pad edge (24 mm from the centre) is 76 mm out, its far
+    # corner of the gap 76 mm too; the outer pad face nearest the body is at 100 - 32 mm
+    beside = jaw_clearance(channel, BODY_HALF, np.array([0.5, 0.2]), across, along, GRIP)
+    assert beside == pytest.approx(0.1 - 0.032 - BODY_HALF, abs=1e-12)
+    # centred over the channel: the pads straddle it and the gap lies on it
+    over = jaw_clearance(channel, BODY_HALF, np.array([0.5, 0.1]), across, along, GRIP)
+    assert over == pytest.approx(-BODY_HALF, abs=1e-12)
+
+
+def test_clear_pick_moves_across_the_rope_until_the_pads_clear_the_wall() -> None:
+    channel, rim = _straight_path(), STRAIGHT.height
+    # 80 mm beside: clear as it is (pads 48 mm out, 14 mm off the body)
+    assert clear_pick(_rope_at(0.08), channel, STRAIGHT, 0.5, False, 0.05, rim, GRIP) == (
+        0.5, 0.0, "")
+    # 70 mm: 3.96 mm off the body is under the 4 mm margin; the first offset away from the
+    # channel (a third of 24 - 6.35 - 2 mm) clears it
+    s, offset, note = clear_pick(_rope_at(0.07), channel, STRAIGHT, 0.5, False, 0.05, rim, GRIP)
+    max_off = GRIP.jaw_opening / 2 - GRIP.rope_radius - 0.002
+    assert (s, offset) == (0.5, pytest.approx(max_off / 3, abs=1e-12))
+    assert note == ", 0 mm along and +5 mm across to clear the wall"
+    # on the channel's top face: picked from above the rim as it is
+    assert clear_pick(_rope_at(0.01), channel, STRAIGHT, 0.5, False, 0.05, rim, GRIP) == (
+        0.5, 0.0, "")
+    # 45 mm beside all along: no offset clears the wall, and moving along does not help
+    with pytest.raises(PickBlocked, match=r"no pick within 80 mm of s=0\.500"):
+        clear_pick(_rope_at(0.045), channel, STRAIGHT, 0.5, False, 0.05, rim, GRIP)
+
+
+def test_pick_place_yaws_close_across_the_rope_and_turn_with_it() -> None:
+    # rope along +x, channel along +y: jaws across the rope (yaw 90 deg), a quarter turn on
+    assert pick_place_yaws(np.array([1.0, 0.0]), np.array([0.0, 1.0])) == pytest.approx(
+        (math.pi / 2, math.pi))
+    # rope along -x onto a channel along +x: the yaw wraps, the turn is half a turn back
+    pick, place = pick_place_yaws(np.array([-1.0, 0.0]), np.array([1.0, 0.0]))
+    assert pick == pytest.approx(-math.pi / 2)
+    assert place == pytest.approx(-3 * math.pi / 2)
+
+
+def test_open_order_is_the_one_source_of_the_plans_and_the_bench() -> None:
+    for strategy in ("unidirectional", "binary", "binary_plus"):
+        order = open_order(strategy)
+        assert ops(plan_open(strategy)) == (
+            [("pp", None, s) for s in order.places] + [("press", None, s) for s in order.presses]
+            + [("slide", None, a, b) for a, b in order.slides])
+    with pytest.raises(ValueError, match="unknown strategy 'spiral'"):
+        open_order("spiral")
