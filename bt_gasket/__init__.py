@@ -1,11 +1,7 @@
 """bt-gasket: a behaviour-tree task executive for deformable gasket assembly.
 
-MuJoCo must pick its GL backend before it is first imported, and this machine class has no
-display, so the headless EGL default is set here, as early as the package is touched.
+The MuJoCo twin chooses its headless GL default where it is built
+(bt_gasket.backends.mujoco), so importing the package changes no environment variable.
 """
-
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"

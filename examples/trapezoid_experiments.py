@@ -20,8 +20,8 @@ import numpy as np
 
 from bt_gasket.backends.base import Grasp, MoveTo, Pose, PressUntil, Release
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.scenes import along_channel
-from bt_gasket.backends.mujoco.script import across, run_motion
+from bt_gasket.backends.mujoco.sampling import along_channel
+from bt_gasket.bench.scripted import across, run_motion
 from bt_gasket.geometry.channels import Pose2D, channel_def
 
 LONG_MIDDLE = 5 / 26.5  # perimeter fraction of the long side's middle (10 in of 26.5 in)

@@ -67,7 +67,7 @@ def test_twin_scene_meets_the_accuracy_goals(kind: str) -> None:
                                               ("trapezoid", True)])
 def test_gasket_lying_in_the_channel_is_seen(kind: str, seated: bool) -> None:
     from bt_gasket.backends.mujoco.params import TwinParams
-    from bt_gasket.backends.mujoco.scenes import along_channel
+    from bt_gasket.backends.mujoco.sampling import along_channel
 
     rope = TwinParams().rope
     ch = channel_def(kind)

@@ -116,7 +116,7 @@ def test_overhead_alone_gives_alignment_and_no_insertion() -> None:
 def test_vision_scores_agree_with_the_twins_ground_truth(kind: str, seated: bool) -> None:
     from bt_gasket.backends.mujoco import MujocoBackend
     from bt_gasket.backends.mujoco.params import TwinParams
-    from bt_gasket.backends.mujoco.scenes import along_channel
+    from bt_gasket.backends.mujoco.sampling import along_channel
     from bt_gasket.perception import perceive_channel
 
     rope = TwinParams().rope

@@ -14,8 +14,8 @@ import pytest
 from bt_gasket import metrics
 from bt_gasket.backends.base import Grasp, MoveTo, Pose, PressUntil, Release, Status
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.scenes import along_channel
-from bt_gasket.backends.mujoco.script import (
+from bt_gasket.backends.mujoco.sampling import along_channel
+from bt_gasket.bench.scripted import (
     GRASP_BELOW_AXIS,
     pick_place,
     press_at,
@@ -191,8 +191,8 @@ def test_an_exploding_state_raises_and_stays_broken() -> None:
 
 
 def test_bending_stiffness_matches_beam_theory_and_the_droop_calibration() -> None:
-    from bt_gasket.backends.mujoco.calibration import droop
     from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
+    from bt_gasket.bench.rope_calibration import droop
 
     # small deflection of a long overhang: Euler-Bernoulli's w L^4 / 8 EI
     stiff = with_overrides(TwinParams(), {"rope.young": 1e8})

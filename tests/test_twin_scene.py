@@ -11,8 +11,8 @@ import pytest
 from bt_gasket.backends import add_backend_arguments, create_backend
 from bt_gasket.backends.base import Backend, Home, MoveTo, Pose
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.scenes import CHANNEL_CLEARANCE, channel_clearance
-from bt_gasket.backends.mujoco.script import run_motion
+from bt_gasket.backends.mujoco.sampling import CHANNEL_CLEARANCE, channel_clearance
+from bt_gasket.bench.scripted import run_motion
 from bt_gasket.errors import ConfigError
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D
 from bt_gasket.geometry.workspace import REACHABLE

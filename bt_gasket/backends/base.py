@@ -15,6 +15,7 @@ press never overshoots by a tick's worth of travel, and no skill ever blocks a t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -33,13 +34,18 @@ __all__ = [
     "Home",
     "Motion",
     "MotionHandle",
+    "MotionHandleBase",
     "MoveTo",
     "Pose",
     "PressUntil",
     "Release",
     "Slide",
     "Status",
+    "ToolSpec",
     "Workspace",
+    "check_cap",
+    "check_point",
+    "check_release",
 ]
 
 
@@ -242,6 +248,7 @@ class Backend(Protocol):
 
     name: str
     clock: Clock
+    tool: ToolSpec
 
     def advance(self, dt: float) -> None:
         """Twin: step physics by dt. Robot: sleep to keep the control period."""
@@ -270,3 +277,91 @@ class Backend(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+# --- the tool, its caps and the checks every backend runs ------------------------------------
+
+
+@dataclass(frozen=True)
+class ToolSpec:
+    """The parallel-jaw tool and its caps: the one place its sizes and limits are written.
+
+    Sizes are the cell's Robotiq 2F-85 with the project's pads; the caps default to the
+    UR5's robot.yaml defaults. Each backend exposes its own as `backend.tool` (the twin's
+    from its gripper parameters, the robot's from robot.yaml), so skills size grasps from
+    it instead of repeating the numbers.
+    """
+
+    jaw_open_width: float = 0.048  # pick opening (Release() without a width); 72 mm hit walls
+    jaw_stroke: float = 0.085  # widest jaw gap a Release may ask for
+    pad_thickness: float = 0.008  # each pad, along the closing axis (across the rope)
+    pad_length: float = 0.024  # each pad, along the rope
+    pad_height: float = 0.014
+    tip_height: float = 0.002  # the hard tips below the pads
+    tip_thickness: float = 0.0045  # each tip: 9 mm across both when closed, under the groove
+    max_speed: float = 0.25  # m/s, MoveTo
+    max_home_speed: float = 1.05  # Home (rad/s of joint speed on the robot)
+    max_press_speed: float = 0.02  # m/s
+    max_slide_speed: float = 0.1  # m/s
+    max_force_n: float = 60.0  # any press, slide or grasp
+    max_press_travel: float = 0.06  # m
+    # How refusals name each cap: (field, the user's setting) pairs and where they live.
+    setting_names: tuple[tuple[str, str], ...] = ()
+    source: str = ""
+
+    def setting(self, cap: str) -> str:
+        """The name a refusal quotes for a cap (robot.yaml's key on the robot)."""
+        return dict(self.setting_names).get(cap, cap)
+
+
+def check_cap(tool: ToolSpec, what: str, value: float, cap: str, unit: str) -> None:
+    """Refuse a speed, force or travel that is not positive and finite or is over its cap."""
+    limit = float(getattr(tool, cap))
+    if not math.isfinite(value) or value <= 0:
+        raise SafetyLimitError(f"{what} {value} {unit} must be a positive number")
+    if value > limit:
+        where = f" ({tool.source})" if tool.source else ""
+        raise SafetyLimitError(f"{what} {value:g} {unit} is over the cap {tool.setting(cap)} = "
+                               f"{limit:g} {unit}{where}")
+
+
+def check_point(box: Workspace, x: float, y: float, z: float, what: str) -> None:
+    """Refuse a target that is not a finite point inside the workspace box."""
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise SafetyLimitError(f"{what} ({x}, {y}, {z}) is not a finite point")
+    box.check(x, y, z, what)
+
+
+def check_release(tool: ToolSpec, width: float | None) -> None:
+    """Refuse a jaw opening outside [0, jaw_stroke]; None means the pick opening."""
+    if width is not None and not 0.0 <= width <= tool.jaw_stroke:
+        raise SafetyLimitError(f"Release width {width} m is outside [0, {tool.jaw_stroke:g}] m "
+                               f"({tool.setting('jaw_stroke')})")
+
+
+class MotionHandleBase:
+    """Status, feedback and measurements of one motion: what both backends' handles share."""
+
+    def __init__(self, feedback: str) -> None:
+        self.info: dict[str, float] = {}
+        self.status = Status.RUNNING
+        self.feedback = feedback
+
+    @property
+    def running(self) -> bool:
+        return self.status == Status.RUNNING
+
+    def poll(self) -> tuple[Status, str]:
+        return self.status, self.feedback
+
+    def succeed(self, feedback: str, **info: float) -> None:
+        self.info.update(info)
+        self.status = Status.SUCCESS
+        self.feedback = feedback
+
+    def fail(self, reason: str) -> None:
+        self.status = Status.FAILURE
+        self.feedback = reason
+
+    def cancel(self) -> None:  # pragma: no cover - every backend's handle overrides it
+        raise NotImplementedError

@@ -43,7 +43,7 @@ def _settle(seed: int, quick: bool) -> dict[str, float]:
 def _transit(seed: int, quick: bool, freeze: bool) -> dict[str, float]:
     from bt_gasket.backends.base import MoveTo, Pose
     from bt_gasket.backends.mujoco import MujocoBackend
-    from bt_gasket.backends.mujoco.script import run_motion
+    from bt_gasket.bench.scripted import run_motion
 
     twin = MujocoBackend("straight", seed=seed, freeze=freeze)
     points = [(0.3, 0.2), (-0.3, 0.2), (-0.3, -0.2), (0.3, -0.2)][: 2 if quick else 4]
@@ -62,8 +62,8 @@ def _press_and_slide(quick: bool) -> dict[str, Any]:
     motions are timed (the moves between them are transit)."""
     from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release, Slide
     from bt_gasket.backends.mujoco import MujocoBackend
-    from bt_gasket.backends.mujoco.scenes import along_channel
-    from bt_gasket.backends.mujoco.script import across, run_motion
+    from bt_gasket.backends.mujoco.sampling import along_channel
+    from bt_gasket.bench.scripted import across, run_motion
     from bt_gasket.geometry.channels import Pose2D, straight
 
     ch = straight()
@@ -104,7 +104,7 @@ def twin_vertices() -> int:
 
 def _sequence(seed: int, quick: bool) -> dict[str, Any]:
     from bt_gasket.backends.mujoco import MujocoBackend
-    from bt_gasket.backends.mujoco.script import home, pick_place, press_at, slide_along
+    from bt_gasket.bench.scripted import home, pick_place, press_at, slide_along
 
     twin = MujocoBackend("straight", seed=seed)
     truth = twin.truth()

@@ -1,8 +1,10 @@
 """The twin's motion controllers: one control-law step per physics step, inside advance().
 
-Speeds follow the authors' UR5 code (seed_code.md): moves at 0.1 m/s, presses at 1 cm/s
-until the wrist force passes the threshold, slides under a z force loop. A controller ends in
-SUCCESS or FAILURE with a reason; its handle reports that to the polling skill.
+Speeds follow the authors' UR5 code (Adebola et al., CASE 2024): moves at 0.1 m/s, presses at
+1 cm/s until the wrist force passes the threshold, slides under a z force loop. A controller
+is the MotionHandle the polling skill holds; it ends in SUCCESS or FAILURE with a reason.
+Controllers take the TwinPhysics (never the backend), and limits are checked against the
+twin's ToolSpec with the checks both backends share (base.py).
 """
 
 from __future__ import annotations
@@ -13,13 +15,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 from py_trees.common import Status
 
-from bt_gasket.backends.base import Grasp, Home, Motion, MoveTo, PressUntil, Release, Slide
+from bt_gasket.backends.base import (
+    Grasp,
+    Home,
+    Motion,
+    MotionHandleBase,
+    MoveTo,
+    PressUntil,
+    Release,
+    Slide,
+    ToolSpec,
+    check_cap,
+    check_point,
+    check_release,
+)
 from bt_gasket.errors import SafetyLimitError
 
 if TYPE_CHECKING:
-    from bt_gasket.backends.mujoco.backend import MujocoBackend
+    from bt_gasket.backends.mujoco.physics import TwinPhysics
 
-MAX_SPEED = 0.5  # m/s, a UR5 tool speed well inside its limits for this cell
 YAW_RATE = 1.5  # rad/s of tool rotation during moves
 LIFT_Z = 0.08  # Home rises to this height before travelling
 GRASP_SETTLE = 0.25  # s the jaws get to close or open before the result is read
@@ -29,78 +43,58 @@ JAW_TIMEOUT = 0.8  # s at most for a jaw motion
 SLIDE_GAIN = 5e-4
 SLIDE_DROP = 0.012  # m the slide may sink below its first-contact height
 SLIDE_TURN_IN_PLACE = 0.2  # rad of yaw error above which a slide turns before moving on
-MAX_FORCE = 120.0  # N: a press or slide past this is stopped (a UR5's protective limit)
 
 
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-class Handle:
-    """The MotionHandle of one controller."""
+class Controller(MotionHandleBase):
+    """A motion in progress and its handle; subclasses implement `control(physics)` for one
+    physics step."""
 
-    def __init__(self, controller: Controller) -> None:
-        self._controller = controller
-        self.info: dict[str, float] = {}
-
-    def poll(self) -> tuple[Status, str]:
-        c = self._controller
-        return c.status, c.feedback
-
-    def cancel(self) -> None:
-        self._controller.cancel("cancelled")
-
-
-class Controller:
-    """A motion in progress; subclasses implement `control(twin)` for one physics step."""
-
-    def __init__(self, twin: MujocoBackend, what: str) -> None:
-        self.status = Status.RUNNING
-        self.feedback = f"{what} running"
-        self.handle = Handle(self)
+    def __init__(self, physics: TwinPhysics, what: str) -> None:
+        super().__init__(f"{what} running")
+        self.handle = self  # the handle the backend returns (kept for older callers)
         self.elapsed = 0.0
         self.what = what
+        self.max_force = physics.tool_spec.max_force_n
 
     @property
     def finished(self) -> bool:
         return self.status != Status.RUNNING
 
-    def step(self, twin: MujocoBackend) -> None:
+    def step(self, physics: TwinPhysics) -> None:
         if self.finished:
             return
-        self.control(twin)
-        self.elapsed += twin.dt
+        self.control(physics)
+        self.elapsed += physics.dt
 
-    def control(self, twin: MujocoBackend) -> None:  # pragma: no cover - abstract
+    def control(self, physics: TwinPhysics) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def succeed(self, feedback: str) -> None:
-        self.status = Status.SUCCESS
-        self.feedback = feedback
-
-    def fail(self, reason: str) -> None:
-        self.status = Status.FAILURE
-        self.feedback = reason
-
-    def cancel(self, why: str) -> None:
+    def abort(self, why: str) -> None:
         if not self.finished:
             self.fail(f"{self.what} {why}")
+
+    def cancel(self) -> None:
+        self.abort("cancelled")
 
 
 class Path(Controller):
     """Follow straight segments through waypoints (x, y, z, yaw) at a speed."""
 
-    def __init__(self, twin: MujocoBackend, waypoints: list[tuple[np.ndarray, float]],
+    def __init__(self, physics: TwinPhysics, waypoints: list[tuple[np.ndarray, float]],
                  speed: float, what: str) -> None:
-        super().__init__(twin, what)
+        super().__init__(physics, what)
         self.speed = speed
         self.waypoints = list(waypoints)
-        pos, yaw = twin.tool.commanded(twin.data)
+        pos, yaw = physics.tool.commanded(physics.data)
         self.pos = pos
         self.yaw = yaw
 
-    def control(self, twin: MujocoBackend) -> None:
-        budget = twin.dt
+    def control(self, physics: TwinPhysics) -> None:
+        budget = physics.dt
         while self.waypoints and budget > 0:
             target, target_yaw = self.waypoints[0]
             delta = target - self.pos
@@ -117,26 +111,26 @@ class Path(Controller):
                 self.pos = self.pos + delta * frac
                 self.yaw = self.yaw + dyaw * frac
                 budget = 0.0
-        twin.tool.command(twin.data, self.pos, self.yaw)
+        physics.tool.command(physics.data, self.pos, self.yaw)
         # A move straight up backs away from whatever presses on the tool (a press that
         # overshot its threshold), so the protective stop must not hold the tool there.
-        backing_off = bool(self.waypoints) and self._rising(twin)
-        if twin.tool_force_exceeds(MAX_FORCE) and not backing_off:
-            here = twin.tool.position(twin.data)
-            twin.tool.command(twin.data, here, twin.tool.yaw(twin.data))
-            self.handle.info.update({"contact_force": twin.tcp_force()})
-            self.fail(f"{self.what} stopped: contact force {twin.tcp_force():.0f} N over the "
-                      f"{MAX_FORCE:.0f} N protective limit at z={here[2] * 1000:.1f} mm")
+        backing_off = bool(self.waypoints) and self._rising(physics)
+        if physics.tool_force_exceeds(self.max_force) and not backing_off:
+            here = physics.tool.position(physics.data)
+            physics.tool.command(physics.data, here, physics.tool.yaw(physics.data))
+            self.info.update({"contact_force": physics.tcp_force()})
+            self.fail(f"{self.what} stopped: contact force {physics.tcp_force():.0f} N over the "
+                      f"{self.max_force:.0f} N protective limit at z={here[2] * 1000:.1f} mm")
             return
         if not self.waypoints:
-            err = float(np.linalg.norm(twin.tool.position(twin.data) - self.pos))
-            self.handle.info.update({"tracking_error": err})
+            err = float(np.linalg.norm(physics.tool.position(physics.data) - self.pos))
+            self.info.update({"tracking_error": err})
             self.succeed(f"{self.what} reached ({self.pos[0]:.3f}, {self.pos[1]:.3f}, "
                          f"{self.pos[2]:.3f})")
 
-    def _rising(self, twin: MujocoBackend) -> bool:
+    def _rising(self, physics: TwinPhysics) -> bool:
         """Whether the current waypoint lies mostly straight above the tool."""
-        here = twin.tool.position(twin.data)
+        here = physics.tool.position(physics.data)
         delta = self.waypoints[0][0] - here
         return float(delta[2]) > 0 and float(np.linalg.norm(delta[:2])) <= float(delta[2])
 
@@ -144,29 +138,29 @@ class Path(Controller):
 class Jaws(Controller):
     """Close or open the jaws; a grasp then checks that it holds rope."""
 
-    def __init__(self, twin: MujocoBackend, half_opening: float, grasp: bool) -> None:
-        super().__init__(twin, "grasp" if grasp else "release")
+    def __init__(self, physics: TwinPhysics, half_opening: float, grasp: bool) -> None:
+        super().__init__(physics, "grasp" if grasp else "release")
         self.grasp = grasp
-        twin.tool.set_jaws(twin.data, half_opening)
+        physics.tool.set_jaws(physics.data, half_opening)
         self.target = max(half_opening, 0.0) * 2
         if not grasp:
-            twin.detach()
+            physics.detach()
 
-    def control(self, twin: MujocoBackend) -> None:
-        tool = twin.tool
+    def control(self, physics: TwinPhysics) -> None:
+        tool = physics.tool
         if self.elapsed < GRASP_SETTLE:
             return
-        moving = tool.jaw_speed(twin.data) > 2e-3
+        moving = tool.jaw_speed(physics.data) > 2e-3
         if moving and self.elapsed < JAW_TIMEOUT:
             return
-        gap = max(tool.gap(twin.data), 0.0)
-        self.handle.info["width"] = gap
+        gap = max(tool.gap(physics.data), 0.0)
+        self.info["width"] = gap
         if not self.grasp:
             self.succeed(f"jaws open to {gap * 1000:.1f} mm")
             return
-        holds = tool.touches_rope(twin.data) and gap >= twin.params.gripper.missed_gap
-        if twin.grasp_mode == "attach":
-            holds = twin.attach_nearest()
+        holds = tool.touches_rope(physics.data) and gap >= physics.params.gripper.missed_gap
+        if physics.grasp_mode == "attach":
+            holds = physics.attach_nearest()
         if holds:
             self.succeed(f"grasped the rope, jaw gap {gap * 1000:.1f} mm")
         else:
@@ -177,29 +171,29 @@ class Jaws(Controller):
 class Press(Controller):
     """Descend at a constant speed until the wrist force reaches the threshold."""
 
-    def __init__(self, twin: MujocoBackend, motion: PressUntil) -> None:
-        super().__init__(twin, "press")
+    def __init__(self, physics: TwinPhysics, motion: PressUntil) -> None:
+        super().__init__(physics, "press")
         self.motion = motion
-        self.pos, self.yaw = twin.tool.commanded(twin.data)
+        self.pos, self.yaw = physics.tool.commanded(physics.data)
         self.start_z = float(self.pos[2])
         self.peak = 0.0
 
-    def control(self, twin: MujocoBackend) -> None:
-        force = float(np.linalg.norm(twin.tool.force(twin.data)))
+    def control(self, physics: TwinPhysics) -> None:
+        force = float(np.linalg.norm(physics.tool.force(physics.data)))
         self.peak = max(self.peak, force)
         travel = self.start_z - float(self.pos[2])
-        z = float(twin.tool.position(twin.data)[2])
+        z = float(physics.tool.position(physics.data)[2])
         if force >= self.motion.force_n:
-            self.handle.info.update({"contact_z": z, "peak_force": self.peak, "travel": travel})
+            self.info.update({"contact_z": z, "peak_force": self.peak, "travel": travel})
             self.succeed(f"press reached {force:.1f} N at z={z * 1000:.1f} mm")
             return
         if travel >= self.motion.max_travel:
-            self.handle.info.update({"contact_z": z, "peak_force": self.peak, "travel": travel})
+            self.info.update({"contact_z": z, "peak_force": self.peak, "travel": travel})
             self.fail(f"press travelled {travel * 1000:.0f} mm (max_travel) without reaching "
                       f"{self.motion.force_n:.0f} N; peak {self.peak:.1f} N at z={z * 1000:.1f} mm")
             return
-        self.pos[2] -= self.motion.speed * twin.dt
-        twin.tool.command(twin.data, self.pos, self.yaw)
+        self.pos[2] -= self.motion.speed * physics.dt
+        physics.tool.command(physics.data, self.pos, self.yaw)
 
 
 class SlideControl(Controller):
@@ -208,8 +202,8 @@ class SlideControl(Controller):
     APPROACH_SPEED = 0.01
     MAX_DESCENT = 0.04
 
-    def __init__(self, twin: MujocoBackend, motion: Slide) -> None:
-        super().__init__(twin, "slide")
+    def __init__(self, physics: TwinPhysics, motion: Slide) -> None:
+        super().__init__(physics, "slide")
         self.motion = motion
         path = np.asarray(motion.path, dtype=float)
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -217,8 +211,8 @@ class SlideControl(Controller):
         self.path = path[keep]
         self.cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.path, axis=0),
                                                                    axis=1))])
-        self.pos, self.yaw = twin.tool.commanded(twin.data)
-        twin.tool.set_jaws(twin.data, twin.tool.close_target())
+        self.pos, self.yaw = physics.tool.commanded(physics.data)
+        physics.tool.set_jaws(physics.data, physics.tool.close_target())
         self.phase = "align"
         self.along = 0.0
         self.forces: list[float] = []
@@ -239,12 +233,12 @@ class SlideControl(Controller):
         return np.array([np.interp(d, self.cum, self.path[:, 0]),
                          np.interp(d, self.cum, self.path[:, 1])])
 
-    def control(self, twin: MujocoBackend) -> None:
-        tool = twin.tool
-        fz = float(tool.force(twin.data)[2])
+    def control(self, physics: TwinPhysics) -> None:
+        tool = physics.tool
+        fz = float(tool.force(physics.data)[2])
         self.peak = max(self.peak, abs(fz))
         target = self.motion.down_force_n
-        dt = twin.dt
+        dt = physics.dt
         if self.phase == "align":
             goal = self._point_at(0.0)
             goal_yaw = self._yaw_at(0.0, self.yaw)
@@ -271,9 +265,9 @@ class SlideControl(Controller):
             else:
                 self.pos[2] -= self.APPROACH_SPEED * dt
         else:
-            if self.peak > MAX_FORCE:
-                self._finish(twin, f"slide stopped: force {self.peak:.0f} N over the "
-                                   f"{MAX_FORCE:.0f} N protective limit", ok=False)
+            if self.peak > self.max_force:
+                self._finish(physics, f"slide stopped: force {self.peak:.0f} N over the "
+                                   f"{self.max_force:.0f} N protective limit", ok=False)
                 return
             self.forces.append(fz)
             # Turn at most YAW_RATE; at a sharp bend, stop advancing until the jaws are across.
@@ -285,13 +279,13 @@ class SlideControl(Controller):
             z = self.pos[2] + SLIDE_GAIN * (fz - target) * dt
             self.pos[2] = float(np.clip(z, self.contact_z - SLIDE_DROP, self.contact_z + 0.02))
             if self.along >= self.cum[-1] and abs(dyaw) < SLIDE_TURN_IN_PLACE:
-                self._finish(twin, "", ok=True)
+                self._finish(physics, "", ok=True)
                 return
-        tool.command(twin.data, self.pos, self.yaw)
+        tool.command(physics.data, self.pos, self.yaw)
 
-    def _finish(self, twin: MujocoBackend, reason: str, ok: bool) -> None:
+    def _finish(self, physics: TwinPhysics, reason: str, ok: bool) -> None:
         f = np.asarray(self.forces) if self.forces else np.zeros(1)
-        self.handle.info.update({
+        self.info.update({
             "mean_force": float(f.mean()), "force_std": float(f.std()),
             "peak_force": self.peak, "length": float(self.along),
             "contact_z": self.contact_z,
@@ -302,52 +296,45 @@ class SlideControl(Controller):
             self.fail(reason)
 
 
-def _check_speed(speed: float, what: str) -> None:
-    if not (0.0 < speed <= MAX_SPEED):
-        raise SafetyLimitError(f"{what} speed {speed} m/s is outside (0, {MAX_SPEED}]")
-
-
-def make_controller(twin: MujocoBackend, motion: Motion) -> Controller:
-    """The controller for a motion, after checking it against the workspace and limits."""
-    ws = twin.workspace
+def make_controller(physics: TwinPhysics, motion: Motion) -> Controller:
+    """The controller for a motion, after checking it against the workspace and the caps."""
+    ws = physics.workspace
+    tool: ToolSpec = physics.tool_spec
     if isinstance(motion, MoveTo):
-        _check_speed(motion.speed, "move")
+        check_cap(tool, "move speed", motion.speed, "max_speed", "m/s")
         p = motion.pose
-        ws.check(p.x, p.y, p.z, "move target")
-        return Path(twin, [(p.position, p.yaw)], motion.speed, "move")
+        check_point(ws, p.x, p.y, p.z, "move target")
+        return Path(physics, [(p.position, p.yaw)], motion.speed, "move")
     if isinstance(motion, Home):
-        _check_speed(motion.speed, "home")
-        pos, yaw = twin.tool.commanded(twin.data)
+        check_cap(tool, "home speed", motion.speed, "max_home_speed", "m/s")
+        pos, yaw = physics.tool.commanded(physics.data)
         waypoints = []
         if pos[2] < LIFT_Z:
             waypoints.append((np.array([pos[0], pos[1], LIFT_Z]), yaw))
-        home = twin.home_pose
+        home = physics.home_pose
         waypoints.append((home.position, home.yaw))
-        return Path(twin, waypoints, motion.speed, "home")
+        return Path(physics, waypoints, motion.speed, "home")
     if isinstance(motion, Grasp):
-        return Jaws(twin, twin.tool.close_target(), grasp=True)
+        return Jaws(physics, physics.tool.close_target(), grasp=True)
     if isinstance(motion, Release):
-        width = twin.params.gripper.open_width if motion.width is None else motion.width
-        if not (0.0 <= width <= twin.params.gripper.open_width + 0.02):
-            raise SafetyLimitError(f"release width {width} m is outside the jaw range")
-        return Jaws(twin, width / 2, grasp=False)
+        check_release(tool, motion.width)
+        width = tool.jaw_open_width if motion.width is None else motion.width
+        return Jaws(physics, width / 2, grasp=False)
     if isinstance(motion, PressUntil):
-        _check_speed(motion.speed, "press")
-        if not (0.0 < motion.force_n <= MAX_FORCE):
-            raise SafetyLimitError(f"press force {motion.force_n} N is outside (0, {MAX_FORCE}]")
-        pos, _ = twin.tool.commanded(twin.data)
+        check_cap(tool, "press speed", motion.speed, "max_press_speed", "m/s")
+        check_cap(tool, "press force", motion.force_n, "max_force_n", "N")
+        check_cap(tool, "press max_travel", motion.max_travel, "max_press_travel", "m")
+        pos, _ = physics.tool.commanded(physics.data)
         # Only where it starts: the press ends on whatever it meets, the table at the latest.
-        ws.check(pos[0], pos[1], pos[2], "press start")
-        return Press(twin, motion)
+        check_point(ws, pos[0], pos[1], pos[2], "press start")
+        return Press(physics, motion)
     if isinstance(motion, Slide):
-        _check_speed(motion.speed, "slide")
+        check_cap(tool, "slide speed", motion.speed, "max_slide_speed", "m/s")
         if len(motion.path) < 2:
             raise SafetyLimitError("a slide path needs at least two points")
-        if not (0.0 < motion.down_force_n <= MAX_FORCE):
-            raise SafetyLimitError(f"slide force {motion.down_force_n} N is outside "
-                                   f"(0, {MAX_FORCE}]")
-        pos, _ = twin.tool.commanded(twin.data)
+        check_cap(tool, "slide force", motion.down_force_n, "max_force_n", "N")
+        pos, _ = physics.tool.commanded(physics.data)
         for x, y in motion.path:
-            ws.check(x, y, pos[2], "slide point")
-        return SlideControl(twin, motion)
+            check_point(ws, x, y, pos[2], "slide point")
+        return SlideControl(physics, motion)
     raise SafetyLimitError(f"the twin cannot run motion {type(motion).__name__}")

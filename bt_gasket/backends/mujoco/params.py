@@ -10,7 +10,15 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+from bt_gasket.backends.base import ToolSpec
 from bt_gasket.geometry.channels import GasketSpec
+
+# The cell's tool (base.py) sizes the twin's jaws; these are the twin's own caps on it.
+TOOL = ToolSpec()
+TWIN_MAX_SPEED = 0.5  # m/s, a UR5 tool speed well inside its limits for this cell
+TWIN_MAX_FORCE = 120.0  # N: a press or slide past this is stopped (a UR5's protective limit)
+TWIN_MAX_TRAVEL = 0.2  # m: a press may travel at most the cell's working height
+TWIN_RELEASE_SPARE = 0.02  # m a Release may open past the pick opening
 
 
 @dataclass(frozen=True)
@@ -70,10 +78,11 @@ class SolverParams:
 class GripperParams:
     """A parallel-jaw gripper whose jaws close along the tool x axis (base.py convention)."""
 
-    open_width: float = 0.048  # pick opening; 72 mm put the pads on the channel walls
-    pad_half: tuple[float, float, float] = (0.004, 0.012, 0.007)  # 8 x 24 x 14 mm pads
-    tip_height: float = 0.002  # the tips below the pads, 9 mm across when closed
-    tip_half_thickness: float = 0.00225
+    open_width: float = TOOL.jaw_open_width  # pick opening; 72 mm put the pads on the walls
+    pad_half: tuple[float, float, float] = (
+        TOOL.pad_thickness / 2, TOOL.pad_length / 2, TOOL.pad_height / 2)  # 8 x 24 x 14 mm
+    tip_height: float = TOOL.tip_height  # the tips below the pads, 9 mm across when closed
+    tip_half_thickness: float = TOOL.tip_thickness / 2
     close_overtravel: float = 0.005  # close target past contact: ~11 N squeeze on the rope
     pad_kp: float = 1000.0
     # The jaw drive's reflected inertia (a geared gripper): it also makes the closed-limit
@@ -84,6 +93,21 @@ class GripperParams:
     hand_mass: float = 0.5
     # A pick misses when the closed gap is below this: the jaws met with no rope between.
     missed_gap: float = 0.004
+
+
+def twin_tool(gripper: GripperParams) -> ToolSpec:
+    """The twin's ToolSpec: its jaws as built (overrides included) and the twin's caps."""
+    px, py, pz = gripper.pad_half
+    return ToolSpec(
+        jaw_open_width=gripper.open_width,
+        jaw_stroke=gripper.open_width + TWIN_RELEASE_SPARE,
+        pad_thickness=2 * px, pad_length=2 * py, pad_height=2 * pz,
+        tip_height=gripper.tip_height, tip_thickness=2 * gripper.tip_half_thickness,
+        max_speed=TWIN_MAX_SPEED, max_home_speed=TWIN_MAX_SPEED,
+        max_press_speed=TWIN_MAX_SPEED, max_slide_speed=TWIN_MAX_SPEED,
+        max_force_n=TWIN_MAX_FORCE, max_press_travel=TWIN_MAX_TRAVEL,
+        source="the twin's tool",
+    )
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from bt_gasket.errors import ConfigError
 if TYPE_CHECKING:
     import mujoco
 
-    from bt_gasket.backends.mujoco.backend import MujocoBackend
+    from bt_gasket.backends.mujoco.physics import TwinPhysics
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
@@ -33,15 +33,15 @@ def check_video_path(path: str) -> Path:
 class Recorder:
     """Captures the record camera every 1/fps simulated seconds; writes the file on close."""
 
-    def __init__(self, path: str, twin: MujocoBackend, fps: float = 10.0,
+    def __init__(self, path: str, physics: TwinPhysics, fps: float = 10.0,
                  camera: str = "record") -> None:
         import imageio.v2 as imageio
 
         self.path = check_video_path(path)
-        self.twin = twin
+        self.physics = physics
         self.period = 1.0 / fps
         self.camera = camera
-        self.next_time = twin.clock.now()
+        self.next_time = physics.time
         if self.path.suffix.lower() == ".gif":
             self.writer = imageio.get_writer(self.path, mode="I", duration=1000 * self.period,
                                              loop=0)
@@ -51,11 +51,11 @@ class Recorder:
         self.frames = 0
 
     def maybe_capture(self) -> None:
-        now = self.twin.clock.now()
+        now = self.physics.time
         if now + 1e-9 < self.next_time:
             return
         self.next_time += self.period
-        self.writer.append_data(self.twin.capture(self.camera).image)
+        self.writer.append_data(self.physics.render(self.camera).image)
         self.frames += 1
 
     def close(self) -> None:

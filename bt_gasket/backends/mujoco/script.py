@@ -1,124 +1,22 @@
-"""Scripted motion sequences through the Backend protocol only, as a skill would drive them.
-
-Used by the twin's benchmark and tests, and handy for calibrating the twin without a tree:
-each helper starts a motion, advances the backend one 20 ms control period at a time, and
-polls until it ends. Skills never do this (they return RUNNING instead); nothing here reads
-ground truth except where a caller passes points in.
-"""
+"""Deprecated: the scripted motion helpers moved to bt_gasket.bench.scripted."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+import warnings
 
-import numpy as np
-
-from bt_gasket.backends.base import (
-    Backend,
-    Grasp,
-    Home,
-    Motion,
-    MoveTo,
-    Pose,
-    PressUntil,
-    Release,
-    Slide,
-    Status,
+from bt_gasket.bench.scripted import (  # noqa: F401
+    APPROACH_CLEARANCE,
+    GRASP_BELOW_AXIS,
+    PERIOD,
+    PLACE_ABOVE_RIM,
+    Result,
+    across,
+    home,
+    pick_place,
+    press_at,
+    run_motion,
+    slide_along,
 )
-from bt_gasket.geometry.channels import ChannelDef, Pose2D
 
-PERIOD = 0.02
-# Heights for the twin's tool (docs/twin.md, "Heights for skills"): TCP = lower edge of the
-# jaw tips. A rope of radius r on the table is gripped with the tips 3.5 mm below its axis.
-APPROACH_CLEARANCE = 0.03
-GRASP_BELOW_AXIS = 0.0035
-PLACE_ABOVE_RIM = 0.001  # TCP over the rim when releasing: the held rope sits on the mouth
-
-
-@dataclass
-class Result:
-    status: Status
-    feedback: str
-    info: dict[str, float]
-    sim_time: float
-
-
-def run_motion(backend: Backend, motion: Motion, limit: float = 30.0,
-               period: float = PERIOD) -> Result:
-    """Start a motion and advance until it ends or `limit` seconds of backend time pass."""
-    handle = backend.start(motion)
-    t0 = backend.clock.now()
-    status, feedback = handle.poll()
-    while status == Status.RUNNING:
-        if backend.clock.now() - t0 > limit:
-            handle.cancel()
-            status, feedback = handle.poll()
-            break
-        backend.advance(period)
-        status, feedback = handle.poll()
-    return Result(status, feedback, dict(handle.info), backend.clock.now() - t0)
-
-
-def across(tangent: np.ndarray) -> float:
-    """Tool yaw that closes the jaws across a rope or channel with this tangent."""
-    return math.atan2(float(tangent[1]), float(tangent[0])) + math.pi / 2
-
-
-def press_at(backend: Backend, channel: ChannelDef, pose: Pose2D, s: float,
-             force_n: float = 40.0) -> Result:
-    """Closed jaws above channel point s, press to force_n, rise again."""
-    p = channel.point_at(s, pose)
-    yaw = across(channel.tangent_at(s, pose))
-    above = channel.height + APPROACH_CLEARANCE
-    run_motion(backend, MoveTo(Pose(p[0], p[1], above, yaw)))
-    run_motion(backend, Release(width=0.0))
-    run_motion(backend, MoveTo(Pose(p[0], p[1], channel.height + 0.01, yaw)))
-    result = run_motion(backend, PressUntil(force_n=force_n, max_travel=0.04, speed=0.01))
-    run_motion(backend, MoveTo(Pose(p[0], p[1], above, yaw)))
-    return result
-
-
-def pick_place(backend: Backend, pick_xyz: Sequence[float], pick_tangent: Sequence[float],
-               channel: ChannelDef, pose: Pose2D, s: float, rope_radius: float) -> Result:
-    """Grasp the rope at a point, carry it over channel point s, lower it onto the mouth and
-    release; returns the grasp's result (FAILURE when it missed)."""
-    x, y, z = (float(v) for v in pick_xyz)
-    yaw = across(np.asarray(pick_tangent, dtype=float))
-    run_motion(backend, Release())
-    run_motion(backend, MoveTo(Pose(x, y, z + APPROACH_CLEARANCE, yaw)))
-    run_motion(backend, MoveTo(Pose(x, y, z - GRASP_BELOW_AXIS, yaw), speed=0.05))
-    grasp = run_motion(backend, Grasp())
-    if grasp.status != Status.SUCCESS:
-        run_motion(backend, MoveTo(Pose(x, y, z + APPROACH_CLEARANCE, yaw)))
-        return grasp
-    run_motion(backend, MoveTo(Pose(x, y, z + APPROACH_CLEARANCE, yaw)))
-    p = channel.point_at(s, pose)
-    place_yaw = across(channel.tangent_at(s, pose))
-    lift = channel.height + APPROACH_CLEARANCE
-    run_motion(backend, MoveTo(Pose(p[0], p[1], lift, place_yaw)))
-    run_motion(backend, MoveTo(Pose(p[0], p[1], channel.height + PLACE_ABOVE_RIM, place_yaw),
-                               speed=0.05))
-    run_motion(backend, Release())
-    run_motion(backend, MoveTo(Pose(p[0], p[1], lift, place_yaw)))
-    return grasp
-
-
-def slide_along(backend: Backend, channel: ChannelDef, pose: Pose2D, s0: float, s1: float,
-                force_n: float = 20.0, speed: float = 0.05) -> Result:
-    """Closed jaws above s0, then slide along the centreline to s1 holding force_n."""
-    path = channel.point_at(np.linspace(s0, s1, max(2, int(abs(s1 - s0) * 60) + 2)), pose)
-    p = path[0]
-    yaw = across(channel.tangent_at(s0, pose))
-    run_motion(backend, MoveTo(Pose(p[0], p[1], channel.height + APPROACH_CLEARANCE, yaw)))
-    run_motion(backend, Release(width=0.0))
-    run_motion(backend, MoveTo(Pose(p[0], p[1], channel.height + 0.01, yaw)))
-    result = run_motion(backend, Slide.along(path, force_n, speed), limit=60.0)
-    end = path[-1]
-    run_motion(backend, MoveTo(Pose(end[0], end[1], channel.height + APPROACH_CLEARANCE,
-                                    backend.tcp_pose().yaw)))
-    return result
-
-
-def home(backend: Backend) -> Result:
-    return run_motion(backend, Home())
+warnings.warn("bt_gasket.backends.mujoco.script is deprecated; import from "
+              "bt_gasket.bench.scripted", DeprecationWarning, stacklevel=2)

@@ -1,0 +1,230 @@
+"""TwinPhysics: the compiled cell's state and the one place it is stepped.
+
+As dm_control's Physics: the model and data, named accessors (tool, rope, cameras), one
+`step()` per physics step, the divergence check after it, and the idealised attachment.
+Motion controllers (motions.py), the recorder (record.py) and the Backend adapter
+(backend.py) take this object; none of them steps MuJoCo itself.
+
+While the rope is at rest and the tool is clear above everything, `step()` skips physics and
+moves the tool kinematically ("frozen rope"): nothing can touch anything then, so the outcome
+is the same and free-space transit runs far faster than real time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from bt_gasket.backends.base import Frame, Pose, Workspace
+from bt_gasket.backends.mujoco.cameras import Cameras, CameraSpec
+from bt_gasket.backends.mujoco.gripper import Tool
+from bt_gasket.backends.mujoco.params import TwinParams, twin_tool
+from bt_gasket.backends.mujoco.rope import RopeState
+from bt_gasket.errors import SimulationDivergedError
+from bt_gasket.geometry.channels import ChannelDef
+
+SETTLE_MAX = 3.0  # s of settling at most
+SETTLE_SPEED = 2e-3  # m/s: the rope counts as at rest below this vertex speed
+MAX_SPEED = 20.0  # m/s: a rope vertex or the hand faster than this means the step diverged
+MAX_SPIN = 1e5  # rad/s for the rope's twist hinges: they spin fast harmlessly, but not this
+TWIST_ARMATURE = 1e-7  # kg m^2 added to each twist hinge, 3x a segment's own 3.4e-8
+FREEZE_CLEARANCE = 0.012  # m of air the tool keeps above rope and rim while frozen
+
+
+class SimClock:
+    """Backend time of the twin: simulated seconds."""
+
+    def __init__(self, data: mujoco.MjData) -> None:
+        self._data = data
+
+    def now(self) -> float:
+        return float(self._data.time)
+
+
+class TwinPhysics:
+    """Model, data and named parts of one compiled cell (see the module docstring)."""
+
+    def __init__(self, xml: str, params: TwinParams, channel: ChannelDef,
+                 cameras: tuple[CameraSpec, ...], *, workspace: Workspace, home: Pose,
+                 grasp_mode: str = "friction", freeze: bool = True) -> None:
+        self.params = params
+        self.tool_spec = twin_tool(params.gripper)
+        self.channel = channel
+        self.workspace = workspace
+        self.home_pose = home
+        self.grasp_mode = grasp_mode
+        self.freeze_enabled = freeze
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self.clock = SimClock(self.data)
+        self.rope = RopeState(self.model)
+        # The twist hinges carry only a thin segment's polar inertia and can spin up to
+        # thousands of rad/s at a sharp bend; a little armature (the braid's rotary inertia
+        # and internal friction) calms them without touching the statics.
+        twist = np.setdiff1d(self.rope.dofs, (self.rope.qvel_adr[:, None] + np.arange(3)).ravel())
+        self.model.dof_armature[twist] += TWIST_ARMATURE
+        self.tool = Tool(self.model, params.gripper, self.rope.flex_id)
+        self.cameras = Cameras(self.model, cameras)
+        self.dt = float(self.model.opt.timestep)
+        self._linear_dofs = np.concatenate([
+            (self.rope.qvel_adr[:, None] + np.arange(3)).ravel(),
+            np.arange(self.tool.hand_dof, self.tool.hand_dof + 3),
+        ])
+        self.frozen = False
+        self.broken: str | None = None
+        self._bad_qacc = 0
+        self.attached_vertex: int | None = None
+        self.stats = {"steps": 0, "frozen_steps": 0}
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    # --- state -----------------------------------------------------------------------------
+
+    def place(self, rope_points: np.ndarray, tool_pose: Pose, half_opening: float) -> None:
+        """Lay the rope at rope_points (N,3) and put the tool at rest at tool_pose."""
+        self.rope.set_positions(self.data, rope_points)
+        self.tool.command(self.data, tool_pose.position, tool_pose.yaw)
+        self.tool.set_jaws(self.data, half_opening)
+        self.tool.snap_to_command(self.data)
+        mujoco.mj_forward(self.model, self.data)
+
+    def tcp_pose(self) -> Pose:
+        p = self.tool.position(self.data)
+        return Pose(float(p[0]), float(p[1]), float(p[2]), self.tool.yaw(self.data))
+
+    def tcp_force(self) -> float:
+        return float(np.linalg.norm(self.tool.force(self.data)))
+
+    def tool_force_exceeds(self, limit: float) -> bool:
+        """Cheap check for the protective stop: skipped while frozen (nothing touches)."""
+        return not self.frozen and self.data.ncon > 0 and self.tcp_force() > limit
+
+    def rope_points(self) -> np.ndarray:
+        return self.rope.positions(self.data)
+
+    # --- stepping --------------------------------------------------------------------------
+
+    def step(self) -> None:
+        """One physics step of dt: MuJoCo's, or a kinematic one while nothing can touch."""
+        if self._can_freeze():
+            self._frozen_step()
+        else:
+            self._step_physics()
+
+    def settle(self, max_time: float = SETTLE_MAX) -> float:
+        """Let the rope fall and come to rest; returns the simulated time it took."""
+        start = self.data.time
+        min_time = 0.3
+        while self.data.time - start < max_time:
+            self._step_physics()
+            if self.data.time - start > min_time and self.rope.max_speed(self.data) < SETTLE_SPEED:
+                break
+        return float(self.data.time - start)
+
+    def check_usable(self) -> None:
+        """Raise SimulationDivergedError once a step has left the state unusable."""
+        if self.broken:
+            raise SimulationDivergedError(self.broken)
+
+    def _step_physics(self) -> None:
+        self.frozen = False
+        mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
+        self.stats["steps"] += 1
+        self._check_health()
+
+    def _frozen_step(self) -> None:
+        if not self.frozen:
+            self.data.qvel[self.rope.dofs] = 0.0
+            self.frozen = True
+        self.tool.snap_to_command(self.data)
+        self.data.time += self.dt
+        self.stats["frozen_steps"] += 1
+
+    def _can_freeze(self) -> bool:
+        """Nothing can touch anything: rope at rest, not held, tool clear above it all."""
+        if not self.freeze_enabled or self.attached_vertex is not None:
+            return False
+        if not self.frozen and self.rope.max_speed(self.data) > SETTLE_SPEED:
+            return False
+        tool_z = min(self.tool.position(self.data)[2], self.tool.commanded(self.data)[0][2])
+        rope_top = float(self.rope.positions(self.data)[:, 2].max()) + self.params.rope.radius
+        floor = max(rope_top, self.channel.height) + FREEZE_CLEARANCE
+        if tool_z < floor:
+            return False
+        # A held rope hangs from the jaws: physics must run whenever they touch it.
+        return self.frozen or not self.tool.touches_rope(self.data)
+
+    def _check_health(self) -> None:
+        d = self.data
+        bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+        reason = None
+        if bad > self._bad_qacc:
+            reason = "MuJoCo reported a bad acceleration and reset the state"
+        elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            reason = "NaN in the state"
+        elif float(np.abs(d.qvel[self._linear_dofs]).max(initial=0.0)) > MAX_SPEED:
+            reason = f"a body moved faster than {MAX_SPEED} m/s"
+        elif float(np.abs(d.qvel).max(initial=0.0)) > MAX_SPIN:
+            reason = f"a joint spun faster than {MAX_SPIN} rad/s"
+        if reason:
+            self.broken = f"twin diverged at t={d.time:.3f} s: {reason}; the state is unusable"
+            raise SimulationDivergedError(self.broken)
+
+    # --- idealised attachment (grasp="attach") ---------------------------------------------
+
+    def attach_nearest(self) -> bool:
+        """Connect the hand to the rope vertex between the jaws, if one is there."""
+        pos = self.tool.position(self.data)
+        yaw = self.tool.yaw(self.data)
+        c, s = math.cos(yaw), math.sin(yaw)
+        rel = self.rope.positions(self.data) - pos
+        along_jaws = rel[:, 0] * c + rel[:, 1] * s
+        across = -rel[:, 0] * s + rel[:, 1] * c
+        g = self.params.gripper
+        inside = (
+            (np.abs(along_jaws) < g.open_width / 2)
+            & (np.abs(across) < g.pad_half[1] + self.params.rope.radius)
+            & (rel[:, 2] > -self.params.rope.radius)
+            & (rel[:, 2] < g.tip_height + 2 * g.pad_half[2])
+        )
+        if not np.any(inside):
+            return False
+        dist = np.linalg.norm(rel, axis=1)
+        vertex = int(np.flatnonzero(inside)[np.argmin(dist[inside])])
+        eq = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_EQUALITY, "attach")
+        self.update_kinematics()
+        hand_rot = self.data.xmat[self.tool.hand_body].reshape(3, 3)
+        self.model.eq_obj2id[eq] = int(self.rope.vertex_bodies[vertex])
+        self.model.eq_data[eq, 0:3] = hand_rot.T @ (self.rope.positions(self.data)[vertex] - pos)
+        self.model.eq_data[eq, 3:6] = 0.0
+        self.data.eq_active[eq] = 1
+        self.attached_vertex = vertex
+        return True
+
+    def detach(self) -> None:
+        if self.attached_vertex is None:
+            return
+        eq = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_EQUALITY, "attach")
+        self.data.eq_active[eq] = 0
+        self.attached_vertex = None
+
+    # --- rendering -------------------------------------------------------------------------
+
+    def render(self, camera: str = "overhead") -> Frame:
+        """A frame from a named camera (ValueError naming the cameras for an unknown one)."""
+        self.update_kinematics()
+        return self.cameras.capture(self.data, camera)
+
+    def update_kinematics(self) -> None:
+        """Positions for rendering from the current qpos. After mj_step they lag one step,
+        and a full mj_forward would touch the solver's warm start; this touches neither."""
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        mujoco.mj_flex(self.model, self.data)
+
+    def close(self) -> None:
+        self.cameras.close()
