@@ -14,12 +14,12 @@ import cv2
 import pytest
 
 from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.preview import main as preview_main
+from bt_gasket.backends.preview import preview
+from bt_gasket.backends.shadow import TwinShadowBackend
 from bt_gasket.backends.ur5.backend import UR5Backend
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.frames import CellFrames
-from bt_gasket.backends.ur5.preview import main as preview_main
-from bt_gasket.backends.ur5.preview import preview
-from bt_gasket.backends.ur5.shadow import TwinShadowBackend
 from bt_gasket.backends.ur5.stream import (
     CommandStream,
     read_stream,

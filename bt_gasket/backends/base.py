@@ -44,6 +44,7 @@ __all__ = [
     "ToolSpec",
     "Workspace",
     "check_cap",
+    "check_limit",
     "check_point",
     "check_release",
 ]
@@ -314,15 +315,21 @@ class ToolSpec:
         return dict(self.setting_names).get(cap, cap)
 
 
-def check_cap(tool: ToolSpec, what: str, value: float, cap: str, unit: str) -> None:
-    """Refuse a speed, force or travel that is not positive and finite or is over its cap."""
-    limit = float(getattr(tool, cap))
+def check_limit(what: str, value: float, limit: float, unit: str, setting: str,
+                source: str = "") -> None:
+    """Refuse a value that is not positive and finite, or is over its limit; the message
+    quotes the value, the setting that limits it and where that setting lives."""
     if not math.isfinite(value) or value <= 0:
         raise SafetyLimitError(f"{what} {value} {unit} must be a positive number")
     if value > limit:
-        where = f" ({tool.source})" if tool.source else ""
-        raise SafetyLimitError(f"{what} {value:g} {unit} is over the cap {tool.setting(cap)} = "
+        where = f" ({source})" if source else ""
+        raise SafetyLimitError(f"{what} {value:g} {unit} is over the cap {setting} = "
                                f"{limit:g} {unit}{where}")
+
+
+def check_cap(tool: ToolSpec, what: str, value: float, cap: str, unit: str) -> None:
+    """check_limit against one of the tool's caps, named by its field (e.g. "max_speed")."""
+    check_limit(what, value, float(getattr(tool, cap)), unit, tool.setting(cap), tool.source)
 
 
 def check_point(box: Workspace, x: float, y: float, z: float, what: str) -> None:
@@ -335,7 +342,7 @@ def check_point(box: Workspace, x: float, y: float, z: float, what: str) -> None
 def check_release(tool: ToolSpec, width: float | None) -> None:
     """Refuse a jaw opening outside [0, jaw_stroke]; None means the pick opening."""
     if width is not None and not 0.0 <= width <= tool.jaw_stroke:
-        raise SafetyLimitError(f"Release width {width} m is outside [0, {tool.jaw_stroke:g}] m "
+        raise SafetyLimitError(f"Release width {width} m is outside [0, {tool.jaw_stroke}] m "
                                f"({tool.setting('jaw_stroke')})")
 
 

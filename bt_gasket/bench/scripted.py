@@ -2,8 +2,8 @@
 
 Used by the twin's benchmark, its calibration experiments and tests, and handy for
 calibrating the twin without a tree: each helper starts a motion, advances the backend one
-20 ms control period at a time, and polls until it ends. Skills never do this (they return RUNNING instead); nothing here reads
-ground truth except where a caller passes points in.
+20 ms control period at a time, and polls until it ends. Skills never do this (they return
+RUNNING instead); nothing here reads ground truth except where a caller passes points in.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The tool: a hand welded to a mocap target, two position-controlled jaws, and the wrist
 force a UR5's F/T sensor would report.
 
-MuJoCo's force sensors skip flex contacts (mujoco.md 0), so the force is summed from the
+MuJoCo's force sensors skip flex contacts, so the force is summed from the
 contacts themselves: every contact on a pad or tip, turned into the world frame. The jaws'
 squeeze on a held rope cancels in that sum, as it does in a real wrist sensor.
 """

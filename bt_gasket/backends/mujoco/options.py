@@ -1,10 +1,11 @@
-"""Command-line options of the mujoco backend (argparse only; imports nothing heavy)."""
+"""Command-line options of the mujoco backend: flags -> MujocoConfig (argparse only; cheap)."""
 
 from __future__ import annotations
 
 import argparse
 
 from bt_gasket.backends.base import Backend
+from bt_gasket.backends.configs import MujocoConfig
 from bt_gasket.errors import ConfigError
 
 CHANNELS = ("straight", "curved", "trapezoid")
@@ -44,24 +45,21 @@ def parse_overrides(items: list[str]) -> dict[str, float]:
     return out
 
 
-def create(args: argparse.Namespace) -> Backend:
-    from bt_gasket.backends.mujoco.backend import MujocoBackend
-
+def config_from_args(args: argparse.Namespace) -> MujocoConfig:
+    """The MujocoConfig the flags describe (a bad --twin-param is a one-line ConfigError)."""
     overrides = parse_overrides(list(getattr(args, "twin_param", []) or []))
-    record = getattr(args, "record", None)
-    if record:
-        from bt_gasket.backends.mujoco.record import check_video_path
+    return MujocoConfig(
+        channel=getattr(args, "channel", "straight"),
+        seed=getattr(args, "seed", 0),
+        overrides=overrides,
+        grasp=getattr(args, "grasp", "friction"),
+        freeze=not getattr(args, "no_freeze", False),
+        record=getattr(args, "record", None),
+        viewer=getattr(args, "viewer", False),
+    )
 
-        check_video_path(record)
-    try:
-        return MujocoBackend(
-            channel=getattr(args, "channel", "straight"),
-            seed=getattr(args, "seed", 0),
-            overrides=overrides,
-            grasp=getattr(args, "grasp", "friction"),
-            freeze=not getattr(args, "no_freeze", False),
-            record=record,
-            viewer=getattr(args, "viewer", False),
-        )
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+
+def create(args: argparse.Namespace) -> Backend:
+    from bt_gasket.backends.factory import make_backend
+
+    return make_backend(config_from_args(args))

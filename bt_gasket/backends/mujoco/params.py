@@ -28,8 +28,8 @@ class RopeParams:
     length: float = GasketSpec().length
     mass: float = GasketSpec().mass
     # Collision radius 0.15 mm over the 6.35 mm half-groove: the interference that makes the
-    # rope rest on the mouth until pressed and stay in once pressed (mujoco.md 1c: 6.35 mm
-    # falls in by itself, 6.8 mm jams at the mouth).
+    # rope rest on the mouth until pressed and stay in once pressed (in our MuJoCo tests a
+    # 6.35 mm rope fell in by itself and a 6.8 mm one jammed at the mouth).
     radius: float = 0.0065
     # 41 vertices (16.8 mm spacing): the flexcomp needs spacing > 2 radius; 41 is 1.3x faster
     # than the 51-vertex maximum and still resolves the 90 degree trapezoid corners.
@@ -37,7 +37,7 @@ class RopeParams:
     # Young's modulus of the rod model, chosen for its bending stiffness EI = E pi r^4 / 4:
     # E = 1e6 Pa gives EI = 1.4e-3 N m^2, with which a 20 cm overhang droops 12 cm in the
     # twin (docs/twin.md, droop test), the 10-15 cm a hand droop test of 0.5 in braided
-    # nylon rope shows (twin_spike.md: EI of order 1e-3).
+    # nylon rope shows (EI of order 1e-3 N m^2).
     young: float = 1.0e6
     poisson: float = 0.3
     damping: float = 0.01
@@ -66,7 +66,7 @@ class SolverParams:
     timestep: float = 0.004
     iterations: int = 50
     solver: str = "Newton"
-    # Contact stiffness (mujoco.md 1c): default solref/solimp let 40 N push a 1.6 g vertex
+    # Contact stiffness: MuJoCo's default solref/solimp let 40 N push a 1.6 g vertex
     # 30 mm into the finger; these give about 1 mm at 80 N. Set on every geom, since
     # equal-priority pairs average them; the rope's edge constraints use the same solref.
     solref: tuple[float, float] = (0.008, 1.0)

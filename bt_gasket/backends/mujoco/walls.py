@@ -1,7 +1,7 @@
 """Channel bodies as boxes: two walls and a floor per centreline segment.
 
 Boxes, not meshes: MuJoCo collides a mesh as its convex hull, which fills a U-channel in, and
-boxes are faster with cleaner normals (mujoco.md 2). The groove faces of neighbouring wall
+boxes are faster with cleaner normals. The groove faces of neighbouring wall
 boxes meet exactly at the mitre points of the centreline, so the groove keeps its width at
 every joint of an arc or corner; the notches this leaves on the outer faces are outside the
 groove and do not touch the rope.

@@ -25,8 +25,9 @@ from bt_gasket.backends.base import (
     PressUntil,
     Release,
     Slide,
+    ToolSpec,
 )
-from bt_gasket.backends.ur5.camera import Camera, check_size, load_camera_model
+from bt_gasket.backends.ur5.camera import Camera, check_size
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.dryrun import DryRunRobot
 from bt_gasket.backends.ur5.frames import CellFrames
@@ -59,6 +60,26 @@ from bt_gasket.errors import (
 
 class RobotFaultError(BackendError):
     """The robot stopped (protective or emergency stop, script died, link lost): run over."""
+
+
+def robot_tool(config: RobotConfig) -> ToolSpec:
+    """The cell's ToolSpec with robot.yaml's jaw openings and caps (refusals name its keys)."""
+    g, lim = config.gripper, config.limits
+    return ToolSpec(
+        jaw_open_width=g.open_width_m, jaw_stroke=g.stroke_m,
+        max_speed=lim.max_speed, max_home_speed=lim.max_joint_speed,
+        max_press_speed=lim.max_press_speed, max_slide_speed=lim.max_slide_speed,
+        max_force_n=lim.max_force_n, max_press_travel=lim.max_press_travel,
+        setting_names=(
+            ("jaw_open_width", "gripper.open_width_m"), ("jaw_stroke", "gripper.stroke_m"),
+            ("max_speed", "limits.max_speed"), ("max_home_speed", "limits.max_joint_speed"),
+            ("max_press_speed", "limits.max_press_speed"),
+            ("max_slide_speed", "limits.max_slide_speed"),
+            ("max_force_n", "limits.max_force_n"),
+            ("max_press_travel", "limits.max_press_travel"),
+        ),
+        source="robot.yaml",
+    )
 
 
 class MonotonicClock:
@@ -98,6 +119,7 @@ class UR5Backend:
         sleep: Callable[[float], None] | None = None,
     ) -> None:
         self.config = config
+        self.tool = robot_tool(config)
         self.dry_run = dry_run
         self.frames = CellFrames(config.world_in_base.x, config.world_in_base.y,
                                  config.world_in_base.z, config.world_in_base.yaw,
@@ -242,8 +264,8 @@ class UR5Backend:
             self.safety.grasp(motion)
             return GripperMove(ctx, 0.0, motion.force_n, grasp=True)
         if isinstance(motion, Release):
-            self.safety.release(motion, self.config.gripper.stroke_m)
-            width = motion.width if motion.width is not None else self.config.gripper.open_width_m
+            self.safety.release(motion, self.tool)
+            width = motion.width if motion.width is not None else self.tool.jaw_open_width
             return GripperMove(ctx, width, 0.0, grasp=False)
         raise BackendError(f"the ur5 backend cannot run {type(motion).__name__}")
 
@@ -376,17 +398,13 @@ class UR5Backend:
         }
 
 
-def load_camera(config: RobotConfig, images: str | None) -> tuple[Camera, CameraModel]:
-    """The camera of robot.yaml, or a folder of images (with its own camera.yaml if present)."""
-    from pathlib import Path
+def __getattr__(name: str) -> Any:
+    if name == "load_camera":  # moved above the backends: it reads perception's camera.yaml
+        import warnings
 
-    from bt_gasket.backends.ur5.camera import FolderCamera, VideoCamera
+        from bt_gasket.backends.factory import load_camera
 
-    folder = Path(images) if images else config.camera.images
-    if folder is not None:
-        own = folder / "camera.yaml"
-        model = load_camera_model(own if own.exists() else config.camera.calibration)
-        return FolderCamera(folder), model
-    model = load_camera_model(config.camera.calibration)
-    return VideoCamera(config.camera.source, config.camera.warmup_frames), model
-
+        warnings.warn("bt_gasket.backends.ur5.backend.load_camera is deprecated; use "
+                      "bt_gasket.backends.factory.load_camera", DeprecationWarning, stacklevel=2)
+        return load_camera
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,55 +2,23 @@
 
 A folder serves its images in name order, one per capture, and keeps serving the last one,
 so a dry run can be fed overhead renders of the twin or photographs of the real cell. The
-CameraModel comes from the calibration file `bt-gasket calibrate` writes (camera.yaml).
+CameraModel comes from the calibration file `bt-gasket calibrate` writes (camera.yaml); it is
+read above this package (bt_gasket.backends.factory, with perception's reader) and handed to
+the backend, so the robot package imports no perception code.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import cv2
 import numpy as np
-import yaml
 
 from bt_gasket.backends.base import CameraModel
 from bt_gasket.errors import BackendError, BackendNotConnectedError, ConfigError
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-
-
-def load_camera_model(path: str | Path) -> CameraModel:
-    """camera.yaml -> CameraModel (perception's loader when present, else the same format)."""
-    try:
-        from bt_gasket.perception.calibration import load_camera  # type: ignore[import-not-found]
-    except ImportError:
-        return _load_camera_yaml(Path(path))
-    return load_camera(path)
-
-
-def _load_camera_yaml(path: Path) -> CameraModel:
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the camera calibration ({exc.strerror}); "
-                          "run `bt-gasket calibrate` first") from None
-    except yaml.YAMLError:
-        raise ConfigError(f"{path}: not valid YAML") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: expected a mapping with width, height, K, cam_to_world")
-    try:
-        K = np.asarray(raw["K"], dtype=float).reshape(3, 3)
-        cam_to_world = np.asarray(raw.get("cam_to_world", np.eye(4)), dtype=float).reshape(4, 4)
-        hom = raw.get("homography")
-        homography = None if hom is None else np.asarray(hom, dtype=float).reshape(3, 3)
-        return CameraModel(K=K, width=int(raw["width"]), height=int(raw["height"]),
-                           cam_to_world=cam_to_world, homography=homography,
-                           table_z=float(raw.get("table_z", 0.0)))
-    except KeyError as exc:
-        raise ConfigError(f"{path}: missing {exc.args[0]!r} (need width, height, K)") from None
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{path}: bad camera calibration ({exc})") from None
 
 
 class Camera(Protocol):
@@ -122,3 +90,16 @@ def check_size(image: np.ndarray, model: CameraModel, source: str) -> None:
     if (w, h) != (model.width, model.height):
         raise BackendError(f"{source}: image is {w}x{h} but the calibration is for "
                            f"{model.width}x{model.height}; recalibrate or use matching images")
+
+
+def __getattr__(name: str) -> Any:
+    if name == "load_camera_model":  # perception reads camera.yaml; the factory calls it
+        import warnings
+
+        from bt_gasket.backends.factory import load_camera_model
+
+        warnings.warn("bt_gasket.backends.ur5.camera.load_camera_model is deprecated; use "
+                      "bt_gasket.backends.factory.load_camera_model", DeprecationWarning,
+                      stacklevel=2)
+        return load_camera_model
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

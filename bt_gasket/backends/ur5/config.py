@@ -13,7 +13,7 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from bt_gasket.backends.base import Pose, Workspace
+from bt_gasket.backends.base import Pose, ToolSpec, Workspace
 from bt_gasket.errors import ConfigError
 
 Vec6 = tuple[float, float, float, float, float, float]
@@ -99,8 +99,8 @@ class GripperSettings(_Section):
     port: int = Field(63352, ge=1, le=65535)
     timeout_s: float = Field(2.0, gt=0, le=30)
     speed: int = Field(255, ge=0, le=255)
-    stroke_m: float = Field(0.085, gt=0, le=0.3)  # jaw gap at position 0 (2F-85)
-    open_width_m: float = Field(0.048, gt=0, le=0.3)  # Release() without a width
+    stroke_m: float = Field(ToolSpec.jaw_stroke, gt=0, le=0.3)  # jaw gap at position 0 (2F-85)
+    open_width_m: float = Field(ToolSpec.jaw_open_width, gt=0, le=0.3)  # Release() w/o width
     require_object: bool = True  # Grasp fails when the jaws close on nothing
     output_pin: int = Field(0, ge=0, le=1)  # tool_output: which tool output
     close_level: bool = True  # tool_output: the level that closes the jaws

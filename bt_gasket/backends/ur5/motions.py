@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from py_trees.common import Status
 
-from bt_gasket.backends.base import Pose
+from bt_gasket.backends.base import MotionHandleBase, Pose
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.frames import CellFrames
 from bt_gasket.backends.ur5.gripper import Gripper
@@ -37,22 +37,16 @@ class MotionContext:
     gripper: Gripper | None
 
 
-class UrMotion:
+class UrMotion(MotionHandleBase):
     """A motion in progress; see the module docstring for its life."""
 
     label = "motion"
 
     def __init__(self, ctx: MotionContext) -> None:
+        super().__init__(f"{self.label} starting")
         self.ctx = ctx
         self.link = ctx.link
-        self.info: dict[str, float] = {}
-        self.status = Status.RUNNING
-        self.feedback = f"{self.label} starting"
         self.started_at = ctx.now()
-
-    @property
-    def running(self) -> bool:
-        return self.status == Status.RUNNING
 
     def begin(self) -> None:  # pragma: no cover - every motion overrides it
         raise NotImplementedError
@@ -64,18 +58,10 @@ class UrMotion:
         """Stop the robot motion this handle commanded (best effort, never raises)."""
         self.link.try_cmd("stopL", STOP_L_DECELERATION)
 
-    def poll(self) -> tuple[Status, str]:
-        return self.status, self.feedback
-
     def cancel(self) -> None:
         if self.running:
             self.halt()
             self.fail_quietly(f"{self.label} cancelled")
-
-    def succeed(self, feedback: str, **info: float) -> None:
-        self.info.update(info)
-        self.status = Status.SUCCESS
-        self.feedback = feedback
 
     def fail(self, reason: str) -> None:
         """End with FAILURE and stop the robot."""

@@ -1,10 +1,12 @@
-"""Command-line options of the ur5 backend (argparse only; imports nothing heavy)."""
+"""Command-line options of the ur5 backend: flags -> UR5Config (argparse only; cheap)."""
 
 from __future__ import annotations
 
 import argparse
 
 from bt_gasket.backends.base import Backend
+from bt_gasket.backends.configs import MujocoConfig, UR5Config
+from bt_gasket.errors import ConfigError
 
 
 def add_arguments(group: argparse._ArgumentGroup) -> None:
@@ -29,37 +31,24 @@ def borrows(args: argparse.Namespace) -> tuple[str, ...]:
     return ("mujoco",) if getattr(args, "ur5_twin", False) else ()
 
 
+def config_from_args(args: argparse.Namespace, twin: MujocoConfig | None = None) -> UR5Config:
+    """The UR5Config the flags describe. With --twin the caller passes the twin's config (built
+    from the twin's flags above both packages); --twin without it is refused."""
+    if getattr(args, "ur5_twin", False) and twin is None:
+        raise ConfigError("--twin needs the twin's settings: build the backend with "
+                          "bt_gasket.backends.create_backend")
+    return UR5Config(
+        robot=getattr(args, "ur5_robot", None),
+        dry_run=bool(getattr(args, "ur5_dry_run", False)),
+        images=getattr(args, "ur5_images", None),
+        stream=getattr(args, "ur5_stream", None),
+        twin=twin,
+    )
+
+
 def create(args: argparse.Namespace) -> Backend:
     """Build the UR5 backend from the flags and connect it (robot, gripper, camera)."""
-    from bt_gasket.backends.ur5.backend import UR5Backend, load_camera
-    from bt_gasket.backends.ur5.config import load_robot_config
-    from bt_gasket.backends.ur5.stream import CommandStream
-    from bt_gasket.errors import ConfigError
+    from bt_gasket.backends import config_from_args as backend_config
+    from bt_gasket.backends.factory import make_backend
 
-    dry_run = bool(getattr(args, "ur5_dry_run", False))
-    twin = bool(getattr(args, "ur5_twin", False))
-    config = load_robot_config(getattr(args, "ur5_robot", None))
-    images = getattr(args, "ur5_images", None)
-    if twin and not dry_run:
-        raise ConfigError("--twin only goes with --dry-run (the twin never drives a robot)")
-    if twin and images:
-        raise ConfigError("--twin and --images both supply the overhead images: pick one")
-    stream_to = getattr(args, "ur5_stream", None) or ("-" if dry_run else None)
-    camera, model = (None, None) if twin else load_camera(config, images)
-    backend = UR5Backend(config, dry_run=dry_run, camera=camera, camera_model=model,
-                         stream=CommandStream(stream_to))
-    try:
-        backend.connect()
-    except BaseException:
-        backend.close()
-        raise
-    if not twin:
-        return backend
-    from bt_gasket.backends.mujoco import options as twin_options
-    from bt_gasket.backends.ur5.shadow import TwinShadowBackend
-
-    try:
-        return TwinShadowBackend(backend, twin_options.create(args))
-    except BaseException:
-        backend.close()
-        raise
+    return make_backend(backend_config(args))

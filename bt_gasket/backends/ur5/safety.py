@@ -10,17 +10,25 @@ from __future__ import annotations
 
 import math
 
-from bt_gasket.backends.base import Grasp, Home, MoveTo, Pose, PressUntil, Release, Slide
+from bt_gasket.backends.base import (
+    Grasp,
+    Home,
+    MoveTo,
+    Pose,
+    PressUntil,
+    Release,
+    Slide,
+    ToolSpec,
+    check_limit,
+    check_point,
+    check_release,
+)
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.errors import SafetyLimitError
 
 
 def _cap(what: str, value: float, cap: float, setting: str, unit: str) -> None:
-    if not math.isfinite(value) or value <= 0:
-        raise SafetyLimitError(f"{what} {value} {unit} must be a positive number")
-    if value > cap:
-        raise SafetyLimitError(f"{what} {value:g} {unit} is over the cap {setting} = {cap:g} "
-                               f"{unit} (robot.yaml)")
+    check_limit(what, value, cap, unit, setting, "robot.yaml")
 
 
 class SafetyEnvelope:
@@ -30,9 +38,7 @@ class SafetyEnvelope:
         self.limits = config.limits
 
     def check_point(self, x: float, y: float, z: float, what: str) -> None:
-        if not all(math.isfinite(v) for v in (x, y, z)):
-            raise SafetyLimitError(f"{what} ({x}, {y}, {z}) is not a finite point")
-        self.box.check(x, y, z, what)
+        check_point(self.box, x, y, z, what)
 
     def move(self, motion: MoveTo) -> None:
         p = motion.pose
@@ -71,7 +77,5 @@ class SafetyEnvelope:
     def grasp(self, motion: Grasp) -> None:
         _cap("Grasp force", motion.force_n, self.limits.max_force_n, "limits.max_force_n", "N")
 
-    def release(self, motion: Release, stroke: float) -> None:
-        if motion.width is not None and not 0.0 <= motion.width <= stroke:
-            raise SafetyLimitError(f"Release width {motion.width} m is outside [0, {stroke}] m "
-                                   "(gripper.stroke_m)")
+    def release(self, motion: Release, tool: ToolSpec) -> None:
+        check_release(tool, motion.width)

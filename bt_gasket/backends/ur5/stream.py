@@ -133,15 +133,6 @@ def recorded_motions(records: Iterable[dict[str, Any]]) -> Iterator[Motion]:
             yield motion_from_dict(record["motion"])
 
 
-def motion_targets(motion: Motion, z: float) -> list[tuple[float, float, float]]:
-    """The world points a motion commands (a slide runs at the tool height z it starts at)."""
-    if isinstance(motion, MoveTo):
-        return [(motion.pose.x, motion.pose.y, motion.pose.z)]
-    if isinstance(motion, Slide):
-        return [(x, y, z) for x, y in motion.path]
-    return []
-
-
 def targets_outside(records: Iterable[dict[str, Any]], box: Workspace) -> list[str]:
     """Every recorded world target outside box, described; empty when all lie inside."""
     bad = []
