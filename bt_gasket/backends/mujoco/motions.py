@@ -55,7 +55,6 @@ class Controller(MotionHandleBase):
 
     def __init__(self, physics: TwinPhysics, what: str) -> None:
         super().__init__(f"{what} running")
-        self.handle = self  # the handle the backend returns (kept for older callers)
         self.elapsed = 0.0
         self.what = what
         self.max_force = physics.tool_spec.max_force_n
