@@ -39,7 +39,6 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import ClassVar
 
-from bt_gasket.skills.press import LAST_PRESS, PressResult
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -47,6 +46,7 @@ from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import ChannelPath
 from bt_gasket.skill import MotionSkill
+from bt_gasket.skills.press import LAST_PRESS, PressResult
 
 TREES = Path(__file__).resolve().parent.parent / "trees"
 

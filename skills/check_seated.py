@@ -14,13 +14,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from bt_gasket.skills.press import LAST_PRESS
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
 from bt_gasket.planning import ChannelPath, covered, gasket_path
 from bt_gasket.skill import Skill
+from bt_gasket.skills.press import LAST_PRESS
 
 
 class CheckSeated(Skill):

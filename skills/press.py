@@ -11,7 +11,6 @@ import math
 from collections.abc import Iterator
 from typing import ClassVar
 
-from bt_gasket.skills.pick_place import LAST_PLACE
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -19,6 +18,7 @@ from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import ChannelPath
 from bt_gasket.skill import MotionSkill
+from bt_gasket.skills.pick_place import LAST_PLACE
 
 LAST_PRESS = "/last_press"  # PressResult of the latest press
 

@@ -7,8 +7,9 @@ trapezoid a high lift pulls the already seated side out of its groove (the paper
 
 from __future__ import annotations
 
-from bt_gasket.skills import pick_place
 from pydantic import Field
+
+from bt_gasket.skills import pick_place
 
 
 class ShiftPlaceParams(pick_place.PickPlaceParams):

@@ -9,12 +9,12 @@ from __future__ import annotations
 import numpy as np
 import py_trees
 import pytest
-from bt_gasket.skills.press import LAST_PRESS, PressResult
 from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning import plan_open
+from bt_gasket.skills.press import LAST_PRESS, PressResult
 from bt_gasket.tree import load_tree_string
 
 
@@ -217,9 +217,8 @@ def trapezoid_estimate() -> bb.ChannelEstimate:
 def test_open_jaws_straddling_a_narrow_channel_body_do_not_count_as_clear() -> None:
     """The trapezoid body (34 mm) fits between the open pads (48 mm): both pads miss the
     body, yet closing them would grip its walls, so the pick is not clear."""
-    from bt_gasket.skills.pick_place import PickPlace
-
     from bt_gasket.planning import ChannelPath
+    from bt_gasket.skills.pick_place import PickPlace
 
     est = trapezoid_estimate()
     channel = ChannelPath.of(est)
@@ -235,11 +234,10 @@ def test_open_jaws_straddling_a_narrow_channel_body_do_not_count_as_clear() -> N
 
 def test_press_seats_the_point_where_the_pick_place_laid_the_gasket() -> None:
     """A pick moved along the rope moves the place point; the press must follow it."""
-    from bt_gasket.skills.pick_place import LAST_PLACE, PlaceResult
-    from bt_gasket.skills.press import Press
-
     from bt_gasket.backends.base import MoveTo
     from bt_gasket.planning import ChannelPath
+    from bt_gasket.skills.pick_place import LAST_PLACE, PlaceResult
+    from bt_gasket.skills.press import Press
 
     channel, _ = straight_estimate()
     put(bb.CHANNEL, channel)
