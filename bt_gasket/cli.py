@@ -39,13 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"bt_gasket.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"bt_gasket.commands.{name}":
-                raise
-            continue  # a command whose module is not written yet is simply not offered
-        module.register(sub)
+        importlib.import_module(f"bt_gasket.commands.{name}").register(sub)
     return parser
 
 
