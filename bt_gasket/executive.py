@@ -3,7 +3,8 @@
 The run ends on SUCCESS or FAILURE of the root, on the time limit (backend time, so a twin
 running faster than real time gets the same budget as the robot), or on Ctrl-C. Whatever the
 end, RUNNING behaviours are terminated and `backend.stop()` is called. Observers (the live
-view, the JSONL log) see every status change and blackboard write after each tick.
+view, the JSONL log, the run's counters) see every status change and blackboard write after
+each tick; the loop itself knows nothing of skills or plans (bt_gasket.events).
 """
 
 from __future__ import annotations
@@ -12,98 +13,50 @@ import contextlib
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
-from bt_gasket.skill import Skill
+from bt_gasket import events
+from bt_gasket.events import RunResult
 from bt_gasket.tree.nodes import Counted
 
-__all__ = ["Observer", "RunResult", "StatusChange", "TickFrame", "run_tree", "walk"]
+__all__ = ["RunResult", "run_tree"]
 
 _WRITES = {"WRITE", "INITIALISED"}
+_MOVED = ("Observer", "StatusChange", "TickFrame", "walk")
 
 
-@dataclass
-class RunResult:
-    """How a run ended, how long it took, and what the backend and the tree report."""
-
-    status: str  # SUCCESS | FAILURE | TIMEOUT | INTERRUPTED
-    reason: str
-    ticks: int
-    backend_time: float
-    wall_time: float
-    summary: dict[str, Any] = field(default_factory=dict)
-    counters: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def exit_code(self) -> int:
-        return {"SUCCESS": 0, "INTERRUPTED": 130}.get(self.status, 1)
-
-
-@dataclass(frozen=True)
-class StatusChange:
-    """A node's new status or feedback; `changed` is false when only the feedback changed."""
-
-    node: int  # index in walk(root) order
-    status: str
-    feedback: str
-    changed: bool = True
-
-
-@dataclass
-class TickFrame:
-    """What happened in one tick, as observers see it."""
-
-    tick: int
-    time: float  # backend time since the run started, s
-    wall: float  # wall time since the run started, s
-    changes: list[StatusChange]
-    writes: list[tuple[str, str, Any]]  # (key, writer, value)
-    halted: bool = False  # the resets of the shut-down after the last tick
-
-
-class Observer(Protocol):
-    """The live view, the line printer and the JSONL log all implement this."""
-
-    def start(self, root: Behaviour, nodes: Sequence[Behaviour]) -> None: ...
-
-    def tick(self, frame: TickFrame) -> None: ...
-
-    def end(self, result: RunResult) -> None: ...
-
-
-def walk(root: Behaviour) -> Iterator[tuple[int, Behaviour]]:
-    """(depth, node) in display order: a node, then its children."""
-    stack: list[tuple[int, Behaviour]] = [(0, root)]
-    while stack:
-        depth, node = stack.pop()
-        yield depth, node
-        stack.extend((depth + 1, c) for c in reversed(node.children))
+def __getattr__(name: str) -> Any:
+    """The event types and walk moved to bt_gasket.events; the old path warns for a release."""
+    if name in _MOVED:
+        warnings.warn(f"bt_gasket.executive.{name} moved to bt_gasket.events.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(events, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class _Tracker:
     """Status and feedback changes: those yielded during the tick, and resets found after it.
 
-    Skill completions are counted on every yield, so a skill that succeeds twice in one tick
-    (recovered and re-run) counts twice though its status did not change.
+    Every yield that ends a node's run is kept in `finished`, for the counters, so a skill
+    that succeeds twice in one tick (recovered and re-run) counts twice though its status did
+    not change.
     """
 
     def __init__(self, nodes: Sequence[Behaviour]) -> None:
         self.nodes = list(nodes)
         self.index = {id(n): i for i, n in enumerate(self.nodes)}
-        self.skills = {i for i, n in enumerate(self.nodes) if isinstance(n, Skill)}
         self.last = [Status.INVALID] * len(self.nodes)
         self.feedback = [""] * len(self.nodes)
-        self.changes: list[StatusChange] = []
-        self.skill_runs = 0
-        self.skill_failures = 0
+        self.changes: list[events.StatusChange] = []
+        self.finished: list[tuple[int, str]] = []
 
     def seen(self, node: Behaviour) -> None:
         i = self.index.get(id(node))
@@ -116,9 +69,8 @@ class _Tracker:
             self._record(i, node, False)
         elif status is Status.RUNNING:
             return  # the common case: still running, nothing new
-        if status is not Status.RUNNING and i in self.skills:
-            self.skill_runs += 1
-            self.skill_failures += status is Status.FAILURE
+        if status is not Status.RUNNING:
+            self.finished.append((i, status.name))
 
     def scan(self) -> None:
         statuses = [node.status for node in self.nodes]
@@ -131,11 +83,13 @@ class _Tracker:
     def _record(self, i: int, node: Behaviour, changed: bool) -> None:
         self.last[i] = node.status
         self.feedback[i] = node.feedback_message
-        self.changes.append(StatusChange(i, node.status.name, node.feedback_message, changed))
+        self.changes.append(events.StatusChange(i, node.status.name, node.feedback_message,
+                                                changed))
 
-    def take(self) -> list[StatusChange]:
+    def take(self) -> tuple[list[events.StatusChange], list[tuple[int, str]]]:
         changes, self.changes = self.changes, []
-        return changes
+        finished, self.finished = self.finished, []
+        return changes, finished
 
 
 def _take_writes() -> list[tuple[str, str, Any]]:
@@ -154,7 +108,7 @@ def _record_failure(skill: str, reason: str, now: float, code: str) -> None:
 
 
 def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit: float = 600.0,
-             view: Observer | None = None, log_path: str | Path | None = None) -> RunResult:
+             view: events.Observer | None = None, log_path: str | Path | None = None) -> RunResult:
     """Tick root against backend until it finishes, the time limit, or Ctrl-C.
 
     Starts from a clean blackboard, calls `setup(backend=backend)` on every node, and after
@@ -166,14 +120,17 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
     board = py_trees.blackboard.Blackboard
     board.storage.clear()
     board.activity_stream = None
-    observers: list[Observer] = [view] if view is not None else []
+    # the counters first: they fill the result's counters before the others see it
+    observers: list[events.Observer] = events.default_counters()
+    if view is not None:
+        observers.append(view)
     if log_path is not None:
-        from bt_gasket.view import JsonlLog
+        from bt_gasket.ticklog import JsonlLog
 
         observers.append(JsonlLog(log_path))
         board.enable_activity_stream(maximum_size=1_000_000)
 
-    nodes = [node for _, node in walk(root)]
+    nodes = [node for _, node in events.walk(root)]
     if root.status != Status.INVALID:
         root.stop(Status.INVALID)  # a tree run before starts afresh
     for node in nodes:
@@ -195,11 +152,9 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
     observer_errors: list[str] = []
 
     def publish(halted: bool = False) -> None:
-        if not observers:
-            tracker.changes.clear()
-            return
-        frame = TickFrame(ticks, elapsed(), time.perf_counter() - start_wall, tracker.take(),
-                          _take_writes(), halted)
+        changes, finished = tracker.take()
+        frame = events.TickFrame(ticks, elapsed(), time.perf_counter() - start_wall, changes,
+                          _take_writes(), halted, finished)
         for observer in list(observers):
             try:
                 observer.tick(frame)
@@ -253,7 +208,7 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
 
     reason = "; ".join(r for r in (reason, *observer_errors) if r)
     result = RunResult(status, reason, ticks, elapsed(), time.perf_counter() - start_wall,
-                       _summary(backend), _counters(nodes, tracker))
+                       _summary(backend))
     for observer in observers:
         try:
             observer.end(result)
@@ -292,7 +247,7 @@ def _shut_down(root: Behaviour, backend: Any, reason: str) -> str:
     problems = []
     try:
         if root.status == Status.RUNNING or any(
-                n.status == Status.RUNNING for _, n in walk(root)):
+                n.status == Status.RUNNING for _, n in events.walk(root)):
             root.stop(Status.INVALID)
     except Exception as exc:
         problems.append(f"terminating the tree raised {type(exc).__name__}: {exc}")
@@ -319,17 +274,3 @@ def _summary(backend: Any) -> dict[str, Any]:
         return dict(summary())
     except Exception as exc:
         return {"summary_error": f"{type(exc).__name__}: {exc}"}
-
-
-def _counters(nodes: Sequence[Behaviour], tracker: _Tracker) -> dict[str, int]:
-    counters = {"retries": 0, "recoveries": 0, "timeouts": 0,
-                "skill_runs": tracker.skill_runs, "skill_failures": tracker.skill_failures}
-    for node in nodes:
-        name = getattr(node, "COUNTER", "")
-        if name:
-            counters[name] = counters.get(name, 0) + int(getattr(node, "used", 0))
-    plan = py_trees.blackboard.Blackboard.storage.get(bb.PLAN)
-    if isinstance(plan, bb.InsertionPlan):
-        counters["plan_steps_done"] = plan.cursor
-        counters["plan_steps"] = len(plan.steps)
-    return counters

@@ -1,35 +1,29 @@
-"""What a user sees of a run: the live tree (rich), one line per change, the JSONL log, replay.
+"""What a user sees of a run: the live tree (rich), one line per change, and the dot graph.
 
 All views draw from one `TreeModel` (rows of depth, name, kind, status, feedback, plus the
-blackboard values of the panel), filled either from the live behaviours or from a log, so a
-replay looks exactly like the run it recorded. The live view redraws at most `refresh_hz`
-times a second, so drawing never bounds the twin's speed.
+blackboard values of the panel), filled either from the live behaviours or from a tick log
+(bt_gasket.ticklog), so a replay looks exactly like the run it recorded. The live view redraws
+at most `refresh_hz` times a second, so drawing never bounds the twin's speed.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import sys
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
-import numpy as np
 import py_trees
 from py_trees.behaviour import Behaviour
-from pydantic import BaseModel
 from rich.console import Console, Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
 from bt_gasket import blackboard as bb
-from bt_gasket.errors import BtGasketError
-from bt_gasket.executive import RunResult, StatusChange, TickFrame, walk
+from bt_gasket import events
+from bt_gasket.events import NodeInfo, RunResult, StatusChange, TickFrame
 
-LOG_VERSION = 1
 GLYPHS = {"SUCCESS": ("✓", "green"), "FAILURE": ("✕", "red"), "RUNNING": ("*", "yellow"),
           "INVALID": ("-", "dim")}
 
@@ -58,14 +52,14 @@ class TreeModel:
 
     @classmethod
     def from_root(cls, root: Behaviour) -> TreeModel:
-        rows: list[Row] = []
-        index: dict[int, int] = {}
-        for depth, node in walk(root):
-            parent = index.get(id(node.parent), -1) if node.parent is not None else -1
-            index[id(node)] = len(rows)
-            rows.append(Row(depth, parent, node.name, kind_of(node), node.status.name,
-                            node.feedback_message))
-        return cls(rows)
+        nodes = [node for _, node in events.walk(root)]
+        return cls([Row(n.depth, n.parent, n.name, n.kind, node.status.name,
+                        node.feedback_message)
+                    for n, node in zip(events.describe(root), nodes, strict=True)])
+
+    @classmethod
+    def from_nodes(cls, nodes: Sequence[NodeInfo]) -> TreeModel:
+        return cls([Row(n.depth, n.parent, n.name, n.kind) for n in nodes])
 
     @classmethod
     def from_log(cls, nodes: Sequence[Mapping[str, Any]]) -> TreeModel:
@@ -76,19 +70,6 @@ class TreeModel:
         for change in changes:
             row = self.rows[change.node]
             row.status, row.feedback = change.status, change.feedback
-
-
-def kind_of(node: Behaviour) -> str:
-    """The tag a node has in tree files (skills) or its type in snake_case (the rest)."""
-    from bt_gasket.skill import Skill
-    from bt_gasket.tree.registry import skill_name_of, snake_case
-
-    if isinstance(node, Skill):
-        return skill_name_of(type(node))
-    if isinstance(node, py_trees.composites.Sequence | py_trees.composites.Selector) and \
-            not node.memory:
-        return "reactive_" + snake_case(type(node).__name__)
-    return snake_case(type(node).__name__)
 
 
 def panel_values(board: Mapping[str, Any]) -> list[tuple[str, str]]:
@@ -217,6 +198,9 @@ class LiveView:
         model.board = py_trees.blackboard.Blackboard.storage
         self.start_model(model, live_board=True)
 
+    def start_replay(self, nodes: Sequence[NodeInfo]) -> None:
+        self.start_model(TreeModel.from_nodes(nodes))
+
     def start_model(self, model: TreeModel, live_board: bool = False) -> None:
         from rich.live import Live
 
@@ -267,6 +251,9 @@ class LineView:
     def start_model(self, model: TreeModel) -> None:
         self.model = model
 
+    def start_replay(self, nodes: Sequence[NodeInfo]) -> None:
+        self.start_model(TreeModel.from_nodes(nodes))
+
     def tick(self, frame: TickFrame) -> None:
         if self.model is None:
             return
@@ -291,162 +278,6 @@ class LineView:
         pass
 
 
-class JsonlLog:
-    """Every status change and blackboard write, one JSON object a line, with backend time."""
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        self.file: IO[str] | None = None
-
-    def _write(self, record: dict[str, Any]) -> None:
-        if self.file is not None:
-            self.file.write(json.dumps(record, default=_json_default) + "\n")
-
-    def start(self, root: Behaviour, nodes: Sequence[Behaviour]) -> None:
-        try:
-            self.file = self.path.open("w", encoding="utf-8")
-        except OSError as exc:
-            raise BtGasketError(f"cannot write the log {self.path}: {exc.strerror}") from None
-        model = TreeModel.from_root(root)
-        self._write({"event": "start", "version": LOG_VERSION, "nodes": [
-            {"id": i, "parent": r.parent, "depth": r.depth, "name": r.name, "kind": r.kind}
-            for i, r in enumerate(model.rows)]})
-
-    def tick(self, frame: TickFrame) -> None:
-        t = round(frame.time, 6)
-        for c in frame.changes:
-            record: dict[str, Any] = {"event": "status" if c.changed else "feedback",
-                                      "tick": frame.tick, "t": t, "node": c.node,
-                                      "status": c.status, "feedback": c.feedback}
-            if frame.halted:
-                record["halted"] = True
-            self._write(record)
-        for key, writer, value in frame.writes:
-            self._write({"event": "write", "tick": frame.tick, "t": t, "key": key,
-                         "by": writer, "value": to_json(value)})
-        if self.file is not None and (frame.changes or frame.writes):
-            self.file.flush()  # a run killed mid-way still leaves a log to replay
-
-    def end(self, result: RunResult) -> None:
-        self._write({"event": "end", "tick": result.ticks, "t": round(result.backend_time, 6),
-                     "wall": round(result.wall_time, 6), "status": result.status,
-                     "reason": result.reason, "summary": to_json(result.summary),
-                     "counters": result.counters})
-        if self.file is not None:
-            self.file.close()
-            self.file = None
-
-
-def to_json(value: Any) -> Any:
-    """A JSON-able form: pydantic models dumped, big arrays summarised by shape."""
-    if isinstance(value, BaseModel):
-        try:
-            return value.model_dump(mode="json")
-        except Exception:  # a model with a field pydantic cannot dump
-            return repr(value)
-    if isinstance(value, np.ndarray):
-        if value.size <= 64:
-            return np.round(value, 6).tolist() if value.dtype.kind == "f" else value.tolist()
-        return {"array": list(value.shape), "dtype": str(value.dtype)}
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {"type": type(value).__name__, **{
-            f.name: to_json(getattr(value, f.name)) for f in dataclasses.fields(value)}}
-    if isinstance(value, Mapping):
-        return {str(k): to_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_json(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if value is None or isinstance(value, str | int | float | bool):
-        return value
-    return repr(value)
-
-
-def _json_default(value: Any) -> Any:
-    return repr(value)
-
-
-# --- replay ---------------------------------------------------------------------------------
-
-
-@dataclass
-class Log:
-    nodes: list[dict[str, Any]]
-    frames: list[TickFrame]
-    end: dict[str, Any] | None
-
-
-def read_log(path: str | Path) -> Log:
-    """Parse a tick log; BtGasketError (one line, with the line number) when it is malformed."""
-    path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise BtGasketError(f"cannot read the log {path}: {exc.strerror}") from None
-    nodes: list[dict[str, Any]] | None = None
-    frames: dict[tuple[int, bool], TickFrame] = {}
-    end = None
-    for number, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-            event = record["event"]
-            if event == "start":
-                nodes = list(record["nodes"])
-            elif event in ("status", "feedback", "write"):
-                tick = int(record["tick"])
-                halted = bool(record.get("halted", False))
-                frame = frames.setdefault((tick, halted), TickFrame(
-                    tick, float(record["t"]), 0.0, [], [], halted))
-                if event != "write":
-                    node = int(record["node"])
-                    if nodes is None or not 0 <= node < len(nodes):
-                        raise ValueError(f"node {node} is not in the tree")
-                    frame.changes.append(StatusChange(node, str(record["status"]),
-                                                      str(record.get("feedback", "")),
-                                                      event == "status"))
-                else:
-                    frame.writes.append((str(record["key"]), str(record.get("by", "")),
-                                         record.get("value")))
-            elif event == "end":
-                end = record
-        except (ValueError, KeyError, TypeError) as exc:
-            raise BtGasketError(f"{path}:{number}: not a bt-gasket tick log line ({exc})") from None
-    if nodes is None:
-        raise BtGasketError(f"{path}: no start record; is this a `bt-gasket run --log` file?")
-    return Log(nodes, [frames[k] for k in sorted(frames)], end)
-
-
-def replay(log: Log, observer: Any, speed: float = 1.0, pause_at_failures: bool = False,
-           wait: Any = None) -> None:
-    """Feed the logged ticks to observer at speed x backend time (0: as fast as possible)."""
-    observer.start_model(TreeModel.from_log(log.nodes))
-    previous = log.frames[0].time if log.frames else 0.0
-    started = time.perf_counter()
-    for frame in log.frames:
-        if speed > 0 and frame.time > previous:
-            time.sleep((frame.time - previous) / speed)
-        previous = frame.time
-        frame.wall = time.perf_counter() - started
-        observer.tick(frame)
-        if pause_at_failures and any(c.status == "FAILURE" for c in frame.changes):
-            if hasattr(observer, "draw"):
-                observer.draw()
-            (wait or _wait_for_enter)(frame)
-    if log.end is not None:
-        observer.end(RunResult(str(log.end.get("status", "?")), str(log.end.get("reason", "")),
-                               int(log.end.get("tick", 0)), float(log.end.get("t", 0.0)),
-                               float(log.end.get("wall", 0.0)), dict(log.end.get("summary") or {}),
-                               dict(log.end.get("counters") or {})))
-
-
-def _wait_for_enter(frame: TickFrame) -> None:
-    if sys.stdin.isatty():
-        input(f"paused at a failure (tick {frame.tick}, {frame.time:.2f} s); Enter to go on ")
-
-
-
 def dot_text(model: TreeModel, title: str = "tree") -> str:
     """Graphviz dot text of the tree: skills as boxes, composites and decorators as ellipses."""
 
@@ -466,3 +297,19 @@ def dot_text(model: TreeModel, title: str = "tree") -> str:
             lines.append(f"  n{row.parent} -> n{i};")
     lines.append("}")
     return "\n".join(lines) + "\n"
+
+
+_MOVED = {name: "bt_gasket.ticklog" for name in
+          ("LOG_VERSION", "JsonlLog", "Log", "read_log", "replay", "to_json")}
+_MOVED.update({name: "bt_gasket.events" for name in ("kind_of", "walk")})
+
+
+def __getattr__(name: str) -> Any:
+    """The tick log and replay moved to bt_gasket.ticklog; the old path warns for a release."""
+    if name in _MOVED:
+        import importlib
+
+        warnings.warn(f"bt_gasket.view.{name} moved to {_MOVED[name]}.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

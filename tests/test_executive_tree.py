@@ -14,7 +14,8 @@ import pytest
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
-from bt_gasket.executive import run_tree, walk
+from bt_gasket.events import walk
+from bt_gasket.executive import run_tree
 from bt_gasket.skill import Skill
 from bt_gasket.tree import load_tree, load_tree_string
 from bt_gasket.tree.registry import build_registry, skill_name_of, snake_case

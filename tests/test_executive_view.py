@@ -13,8 +13,10 @@ from test_executive_tree import HERE, FakeBackend, build, tick
 
 from bt_gasket import blackboard as bb
 from bt_gasket.cli import main
-from bt_gasket.executive import TickFrame, run_tree
-from bt_gasket.view import LineView, LiveView, TreeModel, header_text, read_log, render, replay
+from bt_gasket.events import TickFrame
+from bt_gasket.executive import run_tree
+from bt_gasket.ticklog import read_log, replay
+from bt_gasket.view import LineView, LiveView, TreeModel, header_text, render
 from bt_gasket.view import render_text as text_of
 
 TREE = f"""

@@ -19,7 +19,8 @@ from typing import Any
 from py_trees.common import Status
 from rich.console import Console
 
-from bt_gasket.executive import run_tree, walk
+from bt_gasket.events import walk
+from bt_gasket.executive import run_tree
 from bt_gasket.skill import Skill
 from bt_gasket.tree import load_tree_string
 from bt_gasket.view import LineView, LiveView, TreeModel, render

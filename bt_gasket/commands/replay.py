@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bt_gasket.errors import ConfigError
-    from bt_gasket.view import LineView, LiveView, read_log, replay
+    from bt_gasket.ticklog import read_log, replay
+    from bt_gasket.view import LineView, LiveView
 
     if not args.speed >= 0:
         raise ConfigError(f"--speed must be >= 0, got {args.speed}")

@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bt_gasket.errors import TreeError
-    from bt_gasket.executive import walk
+    from bt_gasket.events import walk
     from bt_gasket.tree import load_tree
 
     failed = 0
