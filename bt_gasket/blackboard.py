@@ -6,6 +6,8 @@ records blackboard writes); point arrays stay numpy arrays in memory and seriali
 
 from __future__ import annotations
 
+import difflib
+from enum import StrEnum
 from typing import Annotated, Literal
 
 import numpy as np
@@ -17,6 +19,68 @@ GASKET = "/gasket"
 PLAN = "/plan"
 LAST_FAILURE = "/last_failure"
 SEATED = "/seated"  # the latest check_seated verdict (SeatCheck)
+LAST_PLACE = "/last_place"  # PlaceResult of the latest pick-place: where the gasket was laid
+LAST_PRESS = "/last_press"  # PressResult of the latest press
+
+
+class FailureCode(StrEnum):
+    """Why something failed, in a word: the code on /last_failure that `failure_is` matches.
+
+    String-valued, so tree files and tick logs keep the plain strings; a code that is not
+    listed here is a load error of the tree, not a condition that silently never matches.
+    """
+
+    UNSPECIFIED = ""  # a failure that names no code
+    # the executive, the skill base and the tree's nodes
+    EXCEPTION = "exception"  # a skill or a node raised
+    BACKEND = "backend"  # backend.advance raised
+    MOTION_FAILED = "motion_failed"  # a backend motion ended in FAILURE
+    TIMEOUT = "timeout"  # a `timeout` node fired
+    # perception (perceive; bt_gasket.perception.errors)
+    PERCEPTION_FAILED = "perception_failed"
+    BAD_IMAGE = "bad_image"
+    CHANNEL_NOT_FOUND = "channel_not_found"
+    CHANNEL_OUT_OF_VIEW = "channel_out_of_view"
+    GASKET_NOT_FOUND = "gasket_not_found"
+    GASKET_OCCLUDED = "gasket_occluded"
+    GASKET_CROSSING = "gasket_crossing"
+    GASKET_LOOP = "gasket_loop"
+    GASKET_ENDPOINTS = "gasket_endpoints"
+    GASKET_OUT_OF_VIEW = "gasket_out_of_view"
+    # missing inputs on the blackboard
+    NO_CHANNEL = "no_channel"
+    NO_PERCEPTION = "no_perception"  # no /channel or /gasket
+    NO_PLAN = "no_plan"
+    NO_PRESS = "no_press"
+    PLAN_DONE = "plan_done"  # next_step with no step left
+    # pick-place
+    GRASP_MISSED = "grasp_missed"
+    WALL_BLOCKED = "wall_blocked"  # no pick where the open jaws clear the channel wall
+    NO_TARGET = "no_target"  # no pick or place pose could be computed
+    # press and check_seated
+    PRESS_FAILED = "press_failed"  # the press never reached its force
+    NOT_SEATED = "not_seated"  # stopped high: the rope is still on the mouth
+    OFF_CENTRE = "off_centre"  # stopped high and to one side: it rests on a lip
+    NO_GASKET = "no_gasket"  # stopped low: nothing under the jaws
+    MISALIGNED = "misaligned"  # vision: the gasket is not in the channel there
+    # slide, the end check, re-planning
+    SLIDE_SNAGGED = "slide_snagged"
+    NOT_ASSEMBLED = "not_assembled"
+    REPLANS_EXHAUSTED = "replans_exhausted"
+
+
+def failure_code(value: object) -> FailureCode:
+    """value as a FailureCode; ValueError naming the nearest code and the allowed ones."""
+    if isinstance(value, FailureCode):
+        return value
+    try:
+        return FailureCode(value)
+    except ValueError:
+        pass
+    names = [c.value for c in FailureCode if c.value]
+    close = difflib.get_close_matches(str(value).lower(), names, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]}?)" if close else ""
+    raise ValueError(f"unknown failure code {value!r}{hint}; allowed: {', '.join(names)}")
 
 
 def _as_points(value: object) -> np.ndarray:
@@ -125,7 +189,7 @@ class Failure(_Model):
     skill: str
     reason: str
     time: float = 0.0
-    code: str = ""  # short machine-readable kind, e.g. "grasp_missed", "not_seated"
+    code: FailureCode = FailureCode.UNSPECIFIED  # e.g. grasp_missed, not_seated
 
 
 class SeatCheck(_Model):
@@ -136,3 +200,24 @@ class SeatCheck(_Model):
     by_depth: bool | None = None
     by_vision: bool | None = None
     detail: str = ""
+
+
+class PlaceResult(_Model):
+    """Where a pick-place laid the gasket: the plan point it served and the real channel u
+    (a pick moved along the gasket to clear a wall moves the place point with it)."""
+
+    segment: int | None = None
+    channel_s: float
+    channel_u: float
+
+
+class PressResult(_Model):
+    """What one press measured: where, and the tool height when the threshold was reached."""
+
+    channel_u: float
+    segment: int | None = None
+    channel_s: float
+    contact_z: float | None = None
+    peak_force: float | None = None
+    rim_height: float
+    reached: bool

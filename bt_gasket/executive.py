@@ -102,7 +102,7 @@ def _take_writes() -> list[tuple[str, str, Any]]:
     return writes
 
 
-def _record_failure(skill: str, reason: str, now: float, code: str) -> None:
+def _record_failure(skill: str, reason: str, now: float, code: bb.FailureCode) -> None:
     py_trees.blackboard.Blackboard.set(bb.LAST_FAILURE, bb.Failure(
         skill=skill, reason=reason, time=now, code=code))
 
@@ -180,7 +180,8 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
                         seen(node)
                 except Exception as exc:
                     reason = f"{type(exc).__name__} in the tree: {exc}"
-                    _record_failure("executive", reason, float(clock.now()), "exception")
+                    _record_failure("executive", reason, float(clock.now()),
+                                    bb.FailureCode.EXCEPTION)
                     status = "FAILURE"
                     break
                 tracker.scan()
@@ -194,7 +195,7 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
                 except Exception as exc:
                     status, reason = "FAILURE", f"backend: {type(exc).__name__}: {exc}"
                     _record_failure(getattr(backend, "name", "backend"), reason,
-                                    float(clock.now()), "backend")
+                                    float(clock.now()), bb.FailureCode.BACKEND)
                     break
     except KeyboardInterrupt:
         status, reason = "INTERRUPTED", "interrupted (Ctrl-C)"

@@ -4,14 +4,16 @@ Lifecycle as py_trees means it: `__init__` takes configuration only; `setup(back
 injects the twin or the robot (py_trees passes setup kwargs down the tree); `initialise`
 starts a round of work; `update` polls without blocking; `terminate(INVALID)` cancels.
 `MotionSkill` adds BehaviorTree.CPP's StatefulActionNode shape (on_start / on_running /
-on_halted) over one backend motion at a time.
+on_halted) over one backend motion at a time; a motion's result comes back into the skill's
+generator as the value of its `yield` (`info = yield PressUntil(...)`).
 """
 
 from __future__ import annotations
 
 import typing
-from collections.abc import Iterator, Mapping
-from typing import Any, ClassVar
+import warnings
+from collections.abc import Generator, Iterator, Mapping
+from typing import Any, ClassVar, TypeAlias
 
 import py_trees
 from py_trees.common import Access, Status
@@ -19,6 +21,10 @@ from pydantic import BaseModel, ConfigDict
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Backend, Motion, MotionHandle
+from bt_gasket.blackboard import FailureCode, failure_code
+
+# what MotionSkill.motions returns: it yields motions and is sent each finished one's info
+Motions: TypeAlias = Generator[Motion, dict[str, Any], None]
 
 
 class NoParams(BaseModel):
@@ -64,7 +70,7 @@ class Skill(py_trees.behaviour.Behaviour):
         try:
             yield from super().tick()
         except Exception as exc:  # a skill must never crash the tree
-            self.fail(f"{type(exc).__name__}: {exc}", code="exception")
+            self.fail(f"{type(exc).__name__}: {exc}", code=FailureCode.EXCEPTION)
             if self.backend is not None:
                 self.backend.stop()  # the skill's motion is in an unknown state: halt it
             self.stop(Status.FAILURE)
@@ -83,11 +89,15 @@ class Skill(py_trees.behaviour.Behaviour):
     def now(self) -> float:
         return self.backend.clock.now() if self.backend is not None else 0.0
 
-    def fail(self, reason: str, code: str = "") -> Status:
-        """Record why on /last_failure and in the feedback message; return FAILURE."""
+    def fail(self, reason: str, code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
+        """Record why on /last_failure and in the feedback message; return FAILURE.
+
+        A code given as a plain string must still be a FailureCode's value (ValueError
+        otherwise), so a recovery's `failure_is` can always match it.
+        """
         self.feedback_message = reason
         self.write(bb.LAST_FAILURE, bb.Failure(skill=self.name, reason=reason, time=self.now(),
-                                               code=code))
+                                               code=failure_code(code)))
         return Status.FAILURE
 
     def require_backend(self) -> Backend:
@@ -105,34 +115,47 @@ class Skill(py_trees.behaviour.Behaviour):
 class MotionSkill(Skill):
     """A skill that runs one or more backend motions in sequence, RUNNING across ticks.
 
-    Subclasses implement `motions()` to yield Motion objects (a generator may look at the
-    previous handle's `info` via `self.handle`), and may override `on_done` to verify.
+    Subclasses implement `motions()`, a generator that yields Motion objects; each yield
+    returns the finished motion's `info` (`info = yield PressUntil(...)`, e.g. its contact
+    height). `on_done` may be overridden to verify once every motion succeeded.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.handle: MotionHandle | None = None
         self._plan: Iterator[Motion] | None = None
+        self._info: dict[str, Any] = {}
+        self._started = False
 
-    def motions(self) -> Iterator[Motion]:  # pragma: no cover - abstract
+    def motions(self) -> Iterator[Motion] | Motions:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def on_done(self) -> Status:
         """Called when every motion succeeded; verify and return SUCCESS or FAILURE."""
         return Status.SUCCESS
 
+    @property
+    def last_info(self) -> dict[str, Any]:
+        """Deprecated: the last finished motion's info; take it from the yield instead."""
+        warnings.warn("MotionSkill.last_info is deprecated: use `info = yield motion`",
+                      DeprecationWarning, stacklevel=2)
+        return self._info
+
     def initialise(self) -> None:
         self.handle = None
+        self._info = {}
+        self._started = False
         self._plan = self.motions()
 
     def update(self) -> Status:
         backend = self.require_backend()
-        if self._plan is None:
+        plan = self._plan
+        if plan is None:
             return self.fail("motion skill ticked without initialise()")
         while True:
             if self.handle is None:
                 try:
-                    motion = next(self._plan)
+                    motion = self._next_motion(plan)
                 except StopIteration:
                     return self.on_done()
                 self.handle = backend.start(motion)
@@ -142,9 +165,16 @@ class MotionSkill(Skill):
                 return Status.RUNNING
             if status == Status.FAILURE:
                 return self.fail(feedback or f"{type(self).__name__} motion failed",
-                                 code="motion_failed")
-            self.last_info = dict(self.handle.info)
+                                 code=FailureCode.MOTION_FAILED)
+            self._info = dict(self.handle.info)
             self.handle = None
+
+    def _next_motion(self, plan: Iterator[Motion]) -> Motion:
+        """The plan's next motion; a generator past its first yield is sent the last info."""
+        if self._started and isinstance(plan, Generator):
+            return plan.send(self._info)
+        self._started = True
+        return next(plan)
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID and self.handle is not None:

@@ -35,7 +35,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import ClassVar
 
@@ -43,10 +43,9 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
-from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import ChannelPath
-from bt_gasket.skill import MotionSkill
-from bt_gasket.skills.press import LAST_PRESS, PressResult
+from bt_gasket.skill import Motions, MotionSkill
 
 TREES = Path(__file__).resolve().parent.parent / "trees"
 
@@ -83,10 +82,10 @@ class WigglePress(MotionSkill):
         speed: float = Field(0.01, gt=0, le=0.05, description="m/s of the strokes")
 
     READS: ClassVar[dict[str, str]] = {bb.PLAN: "the current step", bb.CHANNEL: "the channel"}
-    WRITES: ClassVar[dict[str, str]] = {LAST_PRESS: "the final press, for check_seated"}
+    WRITES: ClassVar[dict[str, str]] = {bb.LAST_PRESS: "the final press, for check_seated"}
     runs: ClassVar[int] = 0
 
-    def motions(self) -> Iterator[Motion]:
+    def motions(self) -> Motions:
         p = self.params
         channel_est = self.read(bb.CHANNEL)
         plan = self.read(bb.PLAN)
@@ -109,9 +108,8 @@ class WigglePress(MotionSkill):
                 self.feedback_message = f"wiggle {sign * p.amplitude * 1000:+.0f} mm"
                 yield MoveTo(Pose(float(q[0]), float(q[1]), z, yaw), p.speed)
         yield MoveTo(Pose(float(xy[0]), float(xy[1]), z + 0.002, yaw), p.speed)
-        yield PressUntil(force_n=p.force_n, max_travel=0.02, speed=0.01)
-        info = getattr(self, "last_info", {})
-        self.write(LAST_PRESS, PressResult(
+        info = yield PressUntil(force_n=p.force_n, max_travel=0.02, speed=0.01)
+        self.write(bb.LAST_PRESS, bb.PressResult(
             channel_u=u, segment=step.segment, channel_s=step.channel_s, rim_height=rim,
             contact_z=info.get("contact_z"), peak_force=info.get("peak_force"), reached=True))
         yield MoveTo(Pose(float(xy[0]), float(xy[1]), rim + 0.025, yaw))

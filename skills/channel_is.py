@@ -8,6 +8,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.geometry.channels import ChannelKind
 from bt_gasket.skill import Skill
 
@@ -24,7 +25,7 @@ class ChannelIs(Skill):
     def update(self) -> Status:
         channel = self.read(bb.CHANNEL)
         if channel is None:
-            return self.fail("no /channel: run perceive first", code="no_channel")
+            return self.fail("no /channel: run perceive first", code=FailureCode.NO_CHANNEL)
         kinds = self.params.kind if isinstance(self.params.kind, list) else [self.params.kind]
         self.feedback_message = f"channel is {channel.kind}"
         return Status.SUCCESS if channel.kind in kinds else Status.FAILURE

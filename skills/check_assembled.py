@@ -14,6 +14,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import ChannelPath, gasket_path
 from bt_gasket.skill import Skill
 
@@ -36,7 +37,8 @@ class CheckAssembled(Skill):
     def update(self) -> Status:
         channel, gasket = self.read(bb.CHANNEL), self.read(bb.GASKET)
         if channel is None or gasket is None:
-            return self.fail("nothing to check: no /channel or /gasket", code="no_perception")
+            return self.fail("nothing to check: no /channel or /gasket",
+                             code=FailureCode.NO_PERCEPTION)
         path, rope = ChannelPath.of(channel), gasket_path(gasket)
         n = max(int(path.length / self.params.spacing), 2)
         us = np.linspace(0.0, 1.0, n, endpoint=not path.closed)
@@ -45,6 +47,6 @@ class CheckAssembled(Skill):
         message = f"gasket in the channel along {100 * share:.0f}% of it"
         if share < self.params.min_fraction:
             return self.fail(f"{message} (need {100 * self.params.min_fraction:.0f}%)",
-                             code="not_assembled")
+                             code=FailureCode.NOT_ASSEMBLED)
         self.feedback_message = message
         return Status.SUCCESS

@@ -18,9 +18,9 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import ChannelPath, covered, gasket_path
 from bt_gasket.skill import Skill
-from bt_gasket.skills.press import LAST_PRESS
 
 
 class CheckSeated(Skill):
@@ -52,7 +52,7 @@ class CheckSeated(Skill):
                                   "end wall blur there)")
 
     READS: ClassVar[dict[str, str]] = {
-        LAST_PRESS: "the press to verify",
+        bb.LAST_PRESS: "the press to verify",
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the gasket perceived after the press",
     }
@@ -60,29 +60,29 @@ class CheckSeated(Skill):
 
     def update(self) -> Status:
         p = self.params
-        press = self.read(LAST_PRESS)
+        press = self.read(bb.LAST_PRESS)
         if press is None:
-            return self.fail("nothing to verify: no press has run", code="no_press")
+            return self.fail("nothing to verify: no press has run", code=FailureCode.NO_PRESS)
         by_depth = by_vision = None
         details: list[str] = []
-        code = ""
+        code = FailureCode.UNSPECIFIED
         if p.depth:
             if press.contact_z is None:
-                by_depth, code = False, "press_failed"
+                by_depth, code = False, FailureCode.PRESS_FAILED
                 details.append("the press never reached its force")
             else:
                 dz = press.contact_z - press.rim_height - p.seated_dz
                 by_depth = -p.below_tolerance <= dz <= p.above_tolerance
                 details.append(f"contact {1000 * dz:+.1f} mm from seated")
                 if dz > p.above_tolerance:
-                    code = "not_seated"
+                    code = FailureCode.NOT_SEATED
                 elif dz < -p.below_tolerance:
-                    code = "no_gasket"
+                    code = FailureCode.NO_GASKET
         if p.vision:
             channel, gasket = self.read(bb.CHANNEL), self.read(bb.GASKET)
             if channel is None or gasket is None:
                 return self.fail("no /channel or /gasket to verify against: run perceive",
-                                 code="no_perception")
+                                 code=FailureCode.NO_PERCEPTION)
             path = ChannelPath.of(channel)
             u = press.channel_u
             if not path.closed:
@@ -95,9 +95,9 @@ class CheckSeated(Skill):
                            + ("" if by_vision or gap > p.vision_tolerance
                               else " but crossing it at an angle"))
             if not by_vision:
-                code = "misaligned"
-            elif code == "not_seated" and gap >= p.off_centre:
-                code = "off_centre"
+                code = FailureCode.MISALIGNED
+            elif code == FailureCode.NOT_SEATED and gap >= p.off_centre:
+                code = FailureCode.OFF_CENTRE
             if by_depth and gap > p.rim_contact_gap:
                 # near a corner the jaws can stop on the other side's rim at seated depth
                 # with no rope under them: depth alone would call that seated

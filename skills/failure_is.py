@@ -5,9 +5,11 @@ from __future__ import annotations
 from typing import ClassVar
 
 from py_trees.common import Status
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic_core import PydanticCustomError
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.skill import Skill
 
 
@@ -16,7 +18,18 @@ class FailureIs(Skill):
 
     class Params(BaseModel):
         model_config = ConfigDict(extra="forbid")
-        code: str | list[str] = Field(description="failure code(s) to match")
+        code: FailureCode | list[FailureCode] = Field(description="failure code(s) to match")
+
+        @field_validator("code", mode="before")
+        @classmethod
+        def _known(cls, value: object) -> object:
+            """A typo is a load error naming the nearest code, not a branch that never runs."""
+            try:
+                if isinstance(value, list):
+                    return [bb.failure_code(v) for v in value]
+                return bb.failure_code(value)
+            except ValueError as exc:  # without pydantic's "Value error, " before the message
+                raise PydanticCustomError("failure_code", "{why}", {"why": str(exc)}) from None
 
     READS: ClassVar[dict[str, str]] = {bb.LAST_FAILURE: "the latest failure"}
 

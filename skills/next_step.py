@@ -8,6 +8,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.skill import Skill
 
 
@@ -25,9 +26,10 @@ class NextStep(Skill):
     def update(self) -> Status:
         plan = self.read(bb.PLAN)
         if plan is None:
-            return self.fail("no /plan: run plan first", code="no_plan")
+            return self.fail("no /plan: run plan first", code=FailureCode.NO_PLAN)
         if plan.done:
-            return self.fail("the plan has no step left to advance past", code="plan_done")
+            return self.fail("the plan has no step left to advance past",
+                             code=FailureCode.PLAN_DONE)
         if self.params.section:
             skipped = plan.next_section() - plan.cursor
             plan = plan.model_copy(update={"cursor": plan.cursor + skipped})

@@ -15,6 +15,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.perception.segmentation import SegmentationParams
 from bt_gasket.skill import Skill
 
@@ -64,7 +65,7 @@ class Perceive(Skill):
         if result.gasket is not None:
             self.write(bb.GASKET, result.gasket.estimate)
         if result.error is not None:
-            return self.fail(str(result.error), code=failure_code(result.error))
+            return self.fail(str(result.error), code=FailureCode(failure_code(result.error)))
         parts = []
         if result.channel is not None:
             est = result.channel.estimate

@@ -1,7 +1,7 @@
 """PickPlace: grasp the gasket at fraction s and lay it on the channel's point s.
 
 The poses come only from /gasket, /channel and the channel definition's dimensions. Two
-choices decide most picks (twin_spike.md: jaws landing on the wall caused most misses): a
+choices decide most picks (on the twin, jaws landing on the wall caused most misses): a
 gasket point lying beside the channel body is picked a little further along the gasket, where
 the open jaws clear the wall, and the place point moves by the same arc length; the grasp
 height follows where the point lies (table, channel top, or already in the mouth).
@@ -10,9 +10,10 @@ height follows where the point lies (table, channel top, or already in the mouth
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from py_trees.common import Status
@@ -20,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
 from bt_gasket.planning import (
     ChannelPath,
@@ -31,17 +33,6 @@ from bt_gasket.planning import (
     wrap_angle,
 )
 from bt_gasket.skill import MotionSkill
-
-LAST_PLACE = "/last_place"  # PlaceResult of the latest pick-place: where the gasket was laid
-
-
-class PlaceResult(BaseModel):
-    """Where a pick-place laid the gasket: the plan point it served and the real channel u
-    (a pick moved along the gasket to clear a wall moves the place point with it)."""
-
-    segment: int | None = None
-    channel_s: float
-    channel_u: float
 
 
 class PickPlaceParams(BaseModel):
@@ -98,7 +89,8 @@ class PickPlace(MotionSkill):
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the perceived gasket",
     }
-    WRITES: ClassVar[dict[str, str]] = {LAST_PLACE: "where the gasket was laid (channel u)"}
+    WRITES: ClassVar[dict[str, str]] = {
+        bb.LAST_PLACE: "where the gasket was laid (channel u)"}
     retry_shift: ClassVar[float] = 0.012  # m along the gasket per re-grasp, alternating sides
     rope_radius: ClassVar[float] = GasketSpec().diameter / 2
 
@@ -272,7 +264,8 @@ class PickPlace(MotionSkill):
         self._stage = "release"
         yield Release()
         _, c, seg = self.wanted()
-        self.write(LAST_PLACE, PlaceResult(segment=seg, channel_s=c, channel_u=t.channel_u))
+        self.write(bb.LAST_PLACE, bb.PlaceResult(segment=seg, channel_s=c,
+                                                 channel_u=t.channel_u))
         yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
         self._stage = "done"
 
@@ -285,14 +278,16 @@ class PickPlace(MotionSkill):
             self._attempts.clear()
         return status
 
-    def fail(self, reason: str, code: str = "") -> Status:
+    def fail(self, reason: str,
+             code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
         if self._stage == "grasp":
-            code = "grasp_missed"
+            code = FailureCode.GRASP_MISSED
             key = self._key()
             if key is not None:
                 self._attempts[key] = self._attempts.get(key, 0) + 1
-        elif self._stage == "target" and code == "exception":
-            code = "wall_blocked" if reason.startswith("PickBlocked") else "no_target"
+        elif self._stage == "target" and code == FailureCode.EXCEPTION:
+            code = (FailureCode.WALL_BLOCKED if reason.startswith("PickBlocked")
+                    else FailureCode.NO_TARGET)
         return super().fail(f"{self._stage}: {reason}", code=code)
 
     def _key(self) -> tuple[int | None, float] | None:
@@ -301,3 +296,12 @@ class PickPlace(MotionSkill):
         except ValueError:
             return None
         return seg, round(c, 6)
+
+
+def __getattr__(name: str) -> Any:
+    """LAST_PLACE and PlaceResult moved to bt_gasket.blackboard; the old path warns."""
+    if name in ("LAST_PLACE", "PlaceResult"):
+        warnings.warn(f"bt_gasket.skills.pick_place.{name} moved to bt_gasket.blackboard.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(bb, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

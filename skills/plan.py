@@ -8,6 +8,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import Strategy, make_plan
 from bt_gasket.skill import Skill
 
@@ -32,14 +33,15 @@ class Plan(Skill):
     def update(self) -> Status:
         channel = self.read(bb.CHANNEL)
         if channel is None:
-            return self.fail("no /channel to plan on: run perceive first", code="no_channel")
+            return self.fail("no /channel to plan on: run perceive first",
+                             code=FailureCode.NO_CHANNEL)
         params = self.params
         try:
             plan = make_plan(params.strategy, channel, depth=params.depth,
                              corner_guard=params.corner_guard, gasket=self.read(bb.GASKET),
                              step=params.step)
         except ValueError as exc:
-            return self.fail(str(exc), code="no_plan")
+            return self.fail(str(exc), code=FailureCode.NO_PLAN)
         self.write(bb.PLAN, plan)
         self.feedback_message = f"{params.strategy} on {channel.kind}: {len(plan.steps)} steps"
         return Status.SUCCESS

@@ -7,6 +7,7 @@ from typing import ClassVar
 from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.skill import Skill
 
 
@@ -18,6 +19,6 @@ class PlanDone(Skill):
     def update(self) -> Status:
         plan = self.read(bb.PLAN)
         if plan is None:
-            return self.fail("no /plan: run plan first", code="no_plan")
+            return self.fail("no /plan: run plan first", code=FailureCode.NO_PLAN)
         self.feedback_message = f"{plan.cursor}/{len(plan.steps)} steps"
         return Status.SUCCESS if plan.done else Status.FAILURE

@@ -8,31 +8,17 @@ threshold was reached is kept on /last_press, for check_seated's depth test.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from typing import ClassVar
+import warnings
+from typing import Any, ClassVar
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
-from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import ChannelPath
-from bt_gasket.skill import MotionSkill
-from bt_gasket.skills.pick_place import LAST_PLACE
-
-LAST_PRESS = "/last_press"  # PressResult of the latest press
-
-
-class PressResult(BaseModel):
-    """What one press measured: where, and the tool height when the threshold was reached."""
-
-    channel_u: float
-    segment: int | None = None
-    channel_s: float
-    contact_z: float | None = None
-    peak_force: float | None = None
-    rim_height: float
-    reached: bool
+from bt_gasket.skill import Motions, MotionSkill
 
 
 class Press(MotionSkill):
@@ -59,9 +45,9 @@ class Press(MotionSkill):
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",
-        LAST_PLACE: "where the current pick-place step actually laid the gasket",
+        bb.LAST_PLACE: "where the current pick-place step actually laid the gasket",
     }
-    WRITES: ClassVar[dict[str, str]] = {LAST_PRESS: "where the threshold was reached"}
+    WRITES: ClassVar[dict[str, str]] = {bb.LAST_PRESS: "where the threshold was reached"}
 
     def where(self) -> tuple[float, int | None]:
         p = self.params
@@ -74,7 +60,11 @@ class Press(MotionSkill):
         raise ValueError(f"{self.name}: no channel_s given and the current plan step is "
                          f"{getattr(step, 'op', 'missing')}, not pick_place or press")
 
-    def motions(self) -> Iterator[Motion]:
+    def initialise(self) -> None:
+        self.result: bb.PressResult | None = None  # set by motions(), read by on_done
+        super().initialise()
+
+    def motions(self) -> Motions:
         p = self.params
         channel_est = self.read(bb.CHANNEL)
         if channel_est is None:
@@ -87,7 +77,7 @@ class Press(MotionSkill):
         room = min(p.corner_clearance / max(span, 1e-6), 0.5)
         s = min(max(s, room), 1.0 - room)
         u = channel.u(s, seg)
-        placed = self.read(LAST_PLACE) if p.channel_s is None else None
+        placed = self.read(bb.LAST_PLACE) if p.channel_s is None else None
         plan = self.read(bb.PLAN)
         step = plan.current if plan is not None else None
         if (placed is not None and isinstance(step, bb.PickPlace)
@@ -104,35 +94,46 @@ class Press(MotionSkill):
         yaw = math.atan2(t[1], t[0]) + math.pi / 2
         rim = channel_est.rim_height
         above = Pose(float(xy[0]), float(xy[1]), rim + p.approach, yaw)
-        self.result = PressResult(channel_u=u, segment=seg, channel_s=s, rim_height=rim,
+        self.result = bb.PressResult(channel_u=u, segment=seg, channel_s=s, rim_height=rim,
                                   reached=False)
         yield Release(width=p.jaw_width)
         yield MoveTo(above)
-        yield PressUntil(force_n=p.force_n, max_travel=p.approach + p.below_rim, speed=p.speed)
-        info = getattr(self, "last_info", {})
+        info = yield PressUntil(force_n=p.force_n, max_travel=p.approach + p.below_rim,
+                                speed=p.speed)
         self.result = self.result.model_copy(update={
             "contact_z": info.get("contact_z"), "peak_force": info.get("peak_force"),
             "reached": True})
-        self.write(LAST_PRESS, self.result)
+        self.write(bb.LAST_PRESS, self.result)
         if p.open_before_lift is not None:
             yield Release(width=p.open_before_lift)
         yield MoveTo(above)
 
-    def fail(self, reason: str, code: str = "") -> Status:
-        result = getattr(self, "result", None)
-        if result is not None and code == "motion_failed":
+    def fail(self, reason: str,
+             code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
+        result = self.result
+        if result is not None and code == FailureCode.MOTION_FAILED:
             info = self.handle.info if self.handle is not None else {}
             self.result = result.model_copy(update={"contact_z": info.get("contact_z"),
                                                     "peak_force": info.get("peak_force")})
-            self.write(LAST_PRESS, self.result)
+            self.write(bb.LAST_PRESS, self.result)
             z = self.require_backend().tcp_pose().z
             # went all the way down without meeting the gasket: nothing under the jaws
-            code = "no_gasket" if z < result.rim_height - 0.001 else "press_failed"
+            code = (FailureCode.NO_GASKET if z < result.rim_height - 0.001
+                    else FailureCode.PRESS_FAILED)
         return super().fail(reason, code=code)
 
     def on_done(self) -> Status:
         r = self.result
-        if r.contact_z is not None:
+        if r is not None and r.contact_z is not None:
             self.feedback_message = (f"pressed s={r.channel_s:.3f}: {self.params.force_n:.0f} N "
                                      f"at {1000 * (r.contact_z - r.rim_height):+.1f} mm from rim")
         return Status.SUCCESS
+
+
+def __getattr__(name: str) -> Any:
+    """LAST_PRESS and PressResult moved to bt_gasket.blackboard; the old path warns."""
+    if name in ("LAST_PRESS", "PressResult"):
+        warnings.warn(f"bt_gasket.skills.press.{name} moved to bt_gasket.blackboard.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(bb, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

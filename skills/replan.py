@@ -18,6 +18,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import ChannelPath, gasket_path, misplaced_placements, replan
 from bt_gasket.skill import Skill
 
@@ -50,14 +51,14 @@ class Replan(Skill):
         plan, channel, gasket = (self.read(k) for k in (bb.PLAN, bb.CHANNEL, bb.GASKET))
         if plan is None or channel is None or gasket is None:
             return self.fail("nothing to re-plan: needs /plan, /channel and /gasket",
-                             code="no_plan")
+                             code=FailureCode.NO_PLAN)
         last = self.read(bb.LAST_FAILURE)
         why = f"{last.skill}: {last.reason}" if last is not None else "a step failed"
         step = plan.current
         if self.replans >= self.params.max_replans:
             if step is None:
                 return self.fail(f"gave up after {self.replans} re-plans; last: {why}",
-                                 code="replans_exhausted")
+                                 code=FailureCode.REPLANS_EXHAUSTED)
             # the budget is spent: no more re-placements, only move past the failing step
             self.write(bb.PLAN, replan(plan, [], drop_current=True))
             self.feedback_message = (f"re-plan budget ({self.params.max_replans}) spent: "

@@ -3,22 +3,22 @@
 The paper's slide (20 N; the authors' code used 15 N) from one fraction to another, the
 binary slide being two of them from the middle. The backend holds the down force; the skill
 gives it the perceived centreline path and fails when the force wandered (a raised loop
-caught the jaws: twin_spike.md saw force std 80-110 N then, against 1-2 N when clean).
+caught the jaws: on the twin the force std was 80-110 N then, against 1-2 N when clean).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends import base
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.planning import ChannelPath
-from bt_gasket.skill import MotionSkill
+from bt_gasket.skill import Motions, MotionSkill
 
 
 class Slide(MotionSkill):
@@ -52,7 +52,11 @@ class Slide(MotionSkill):
                              f"{getattr(step, 'op', 'missing')}, not slide")
         return step.from_s, step.to_s, step.segment
 
-    def motions(self) -> Iterator[base.Motion]:
+    def initialise(self) -> None:
+        self.slide_info: dict[str, Any] = {}
+        super().initialise()
+
+    def motions(self) -> Motions:
         p = self.params
         channel_est = self.read(bb.CHANNEL)
         if channel_est is None:
@@ -65,19 +69,19 @@ class Slide(MotionSkill):
         self.feedback_message = f"slide {a:.2f} -> {b:.2f}"
         yield base.Release(width=p.jaw_width)
         yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw))
-        yield base.Slide.along(path, down_force_n=p.down_force_n, speed=p.speed)
-        self.slide_info = dict(getattr(self, "last_info", {}))
+        self.slide_info = yield base.Slide.along(path, down_force_n=p.down_force_n,
+                                                 speed=p.speed)
         end = path[-1]
         yield base.MoveTo(base.Pose(float(end[0]), float(end[1]), rim + p.approach,
                                     self.require_backend().tcp_pose().yaw))
 
     def on_done(self) -> Status:
-        info = getattr(self, "slide_info", {})
+        info = self.slide_info
         std = info.get("force_std")
         limit = self.params.max_force_std
         if limit is not None and std is not None and std > limit:
             return self.fail(f"slide snagged: force std {std:.0f} N over {limit:.0f} N",
-                             code="slide_snagged")
+                             code=FailureCode.SLIDE_SNAGGED)
         if std is not None:
             self.feedback_message = (f"slid at {info.get('mean_force', 0.0):.0f} N "
                                      f"(std {std:.1f} N)")

@@ -8,6 +8,7 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 from bt_gasket.skill import Skill
 
 
@@ -33,7 +34,7 @@ class StepIs(Skill):
     def update(self) -> Status:
         plan = self.read(bb.PLAN)
         if plan is None:
-            return self.fail("no /plan: run plan first", code="no_plan")
+            return self.fail("no /plan: run plan first", code=FailureCode.NO_PLAN)
         step = plan.current
         if step is None:
             self.feedback_message = "plan done"

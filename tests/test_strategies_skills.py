@@ -14,7 +14,6 @@ from py_trees.common import Status
 from bt_gasket import blackboard as bb
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning import plan_open
-from bt_gasket.skills.press import LAST_PRESS, PressResult
 from bt_gasket.tree import load_tree_string
 
 
@@ -116,7 +115,7 @@ def check(contact_dz: float | None, gasket_dy: float) -> bb.Failure | bb.SeatChe
     put(bb.CHANNEL, channel)
     put(bb.GASKET, gasket)
     rim = channel.rim_height
-    put(LAST_PRESS, PressResult(channel_u=0.5, channel_s=0.5, rim_height=rim, reached=True,
+    put(bb.LAST_PRESS, bb.PressResult(channel_u=0.5, channel_s=0.5, rim_height=rim, reached=True,
                                 contact_z=None if contact_dz is None else rim + contact_dz))
     root = tree("  check_seated: {}\n")
     tick_until_done(root)
@@ -150,7 +149,7 @@ def test_check_seated_rejects_a_gasket_crossing_the_channel() -> None:
     angle = np.radians(30)
     line = mid + np.outer(np.linspace(-0.3, 0.3, 61), [np.cos(angle), np.sin(angle)])
     put(bb.GASKET, bb.GasketEstimate(centreline=line, endpoints=line[[0, -1]], length=0.6))
-    put(LAST_PRESS, PressResult(channel_u=0.5, channel_s=0.5, rim_height=channel.rim_height,
+    put(bb.LAST_PRESS, bb.PressResult(channel_u=0.5, channel_s=0.5, rim_height=channel.rim_height,
                                 contact_z=channel.rim_height, reached=True))
     root = tree("  check_seated: {}\n")
     tick_until_done(root)
@@ -236,7 +235,6 @@ def test_press_seats_the_point_where_the_pick_place_laid_the_gasket() -> None:
     """A pick moved along the rope moves the place point; the press must follow it."""
     from bt_gasket.backends.base import MoveTo
     from bt_gasket.planning import ChannelPath
-    from bt_gasket.skills.pick_place import LAST_PLACE, PlaceResult
     from bt_gasket.skills.press import Press
 
     channel, _ = straight_estimate()
@@ -246,13 +244,14 @@ def test_press_seats_the_point_where_the_pick_place_laid_the_gasket() -> None:
     path = ChannelPath.of(channel)
 
     def press_xy() -> np.ndarray:
-        moves = [m for m in Press().motions() if isinstance(m, MoveTo)]
-        return np.array([moves[0].pose.x, moves[0].pose.y])
+        move = next(m for m in Press().motions() if isinstance(m, MoveTo))  # above the point
+        return np.array([move.pose.x, move.pose.y])
 
     assert np.allclose(press_xy(), path.point(0.5), atol=1e-6)
-    put(LAST_PLACE, PlaceResult(segment=None, channel_s=0.5, channel_u=0.56))
+    put(bb.LAST_PLACE, bb.PlaceResult(segment=None, channel_s=0.5, channel_u=0.56))
     assert np.allclose(press_xy(), path.point(0.56), atol=1e-6)
-    put(LAST_PLACE, PlaceResult(segment=None, channel_s=0.25, channel_u=0.3))  # another step's
+    # another step's placement: not this one's
+    put(bb.LAST_PLACE, bb.PlaceResult(segment=None, channel_s=0.25, channel_u=0.3))
     assert np.allclose(press_xy(), path.point(0.5), atol=1e-6)
 
 
