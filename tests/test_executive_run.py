@@ -10,9 +10,11 @@ from typing import ClassVar
 
 import py_trees
 import pytest
+from conftest import CliBackends, make_fake
 from py_trees.common import Status
-from test_executive_tree import HERE, FakeBackend, Scripted, nodes_by_name
+from test_executive_tree import HERE, Scripted, nodes_by_name
 
+from bt_gasket.backends.fake import FakeBackend
 from bt_gasket.cli import main
 from bt_gasket.executive import run_tree
 from bt_gasket.skill import Skill
@@ -57,7 +59,7 @@ class InterruptingBackend(FakeBackend):
     """Sends itself SIGINT (a real Ctrl-C) inside the nth advance."""
 
     def __init__(self, at: int) -> None:
-        super().__init__()
+        super().__init__(summary={"alignment": 0.5})
         self.at = at
 
     def advance(self, dt: float) -> None:
@@ -72,20 +74,20 @@ def tree(yaml_text: str) -> py_trees.behaviour.Behaviour:
 
 def test_one_tick_per_period_and_advance_after_each_tick() -> None:
     root = tree(f"root: {{{HERE}:Scripted: {{script: [RUNNING, RUNNING, RUNNING, SUCCESS]}}}}")
-    backend = FakeBackend()
+    backend = make_fake()
     result = run_tree(root, backend, period=0.05)
     assert result.status == "SUCCESS" and result.reason == ""
     assert result.ticks == 4
     assert backend.advances == [0.05, 0.05, 0.05]  # none after the final tick
     assert result.backend_time == pytest.approx(0.15)
-    assert result.summary == {"alignment": 0.5, "ticks_seen": 3}
+    assert result.summary == {"alignment": 0.5, "ticks_seen": 3, "motions": 0}
     assert backend.stops == 1  # always stopped at the end
 
 
 def test_time_limit_is_backend_time_and_terminates_running_skills() -> None:
     Hold.terminated.clear()
     root = tree(f"root: {{{HERE.replace('tree', 'run')}:Hold: {{}}}}")
-    backend = FakeBackend()
+    backend = make_fake()
     result = run_tree(root, backend, period=0.02, time_limit=0.1)
     assert result.status == "TIMEOUT"
     assert result.ticks == 5  # t = 0, 0.02, 0.04, 0.06, 0.08
@@ -98,7 +100,7 @@ def test_time_limit_is_backend_time_and_terminates_running_skills() -> None:
 
 def test_an_exception_in_a_skill_is_a_failure_with_its_reason() -> None:
     root = tree("root: {test_executive_run:Explode: {name: press}}")
-    backend = FakeBackend()
+    backend = make_fake()
     result = run_tree(root, backend)
     assert result.status == "FAILURE"
     assert result.ticks == 2
@@ -110,14 +112,14 @@ def test_an_exception_in_a_skill_is_a_failure_with_its_reason() -> None:
 
 def test_a_skill_exception_can_be_retried() -> None:
     root = tree("root: {retry: {num_failures: 2, child: test_executive_run:Explode}}")
-    result = run_tree(root, FakeBackend())
+    result = run_tree(root, make_fake())
     assert result.status == "FAILURE"
     assert result.counters["retries"] == 1
     assert result.counters["skill_failures"] == 2
 
 
 def test_an_exception_outside_skills_fails_the_run_without_raising() -> None:
-    backend = FakeBackend()
+    backend = make_fake()
     result = run_tree(tree("root: {sequence: {children: [test_executive_run:Broken]}}"), backend)
     assert result.status == "FAILURE"
     assert "RuntimeError in the tree: not a skill" in result.reason
@@ -146,10 +148,10 @@ def test_ctrl_c_interrupts_terminates_running_behaviours_and_stops_the_backend()
 
 def test_each_run_starts_from_a_clean_blackboard() -> None:
     first = tree(f"root: {{{HERE}:Probe: {{level: 3}}}}")
-    run_tree(first, FakeBackend())
+    run_tree(first, make_fake())
     assert py_trees.blackboard.Blackboard.storage["/probe"] == 3.0
     second = tree("root: {running_is_success: {child: test_executive_run:Hold}}")
-    run_tree(second, FakeBackend())
+    run_tree(second, make_fake())
     assert "/probe" not in py_trees.blackboard.Blackboard.storage
     assert second.children[0].feedback_message == "holding, probe=None"
 
@@ -157,8 +159,8 @@ def test_each_run_starts_from_a_clean_blackboard() -> None:
 def test_a_tree_can_run_twice() -> None:
     root = tree(f"root: {{retry: {{num_failures: 3, child: {{{HERE}:Scripted: "
                 f"{{name: x, script: [FAILURE, SUCCESS]}}}}}}}}")
-    first = run_tree(root, FakeBackend())
-    second = run_tree(root, FakeBackend())
+    first = run_tree(root, make_fake())
+    second = run_tree(root, make_fake())
     assert (first.status, first.counters["retries"]) == ("SUCCESS", 1)
     assert (second.status, second.counters["retries"]) == ("SUCCESS", 0)
 
@@ -176,7 +178,7 @@ def test_counters_report_retries_recoveries_and_skill_runs() -> None:
                     - {HERE}:Scripted: {{script: [FAILURE, FAILURE, SUCCESS]}}
                     - {HERE}:Probe: {{}}
         """)
-    result = run_tree(root, FakeBackend())
+    result = run_tree(root, make_fake())
     assert result.status == "SUCCESS"
     assert result.counters["retries"] == 2
     assert result.counters["recoveries"] == 2
@@ -188,7 +190,7 @@ def test_setup_failures_are_reported() -> None:
         def setup(self, **kwargs: object) -> None:
             raise ConnectionError("gripper not found")
 
-    result = run_tree(NoSetup(name="grip"), FakeBackend())
+    result = run_tree(NoSetup(name="grip"), make_fake())
     assert result.status == "FAILURE"
     assert result.reason == "setup of grip failed: ConnectionError: gripper not found"
     assert result.ticks == 0
@@ -196,22 +198,14 @@ def test_setup_failures_are_reported() -> None:
 
 def test_period_must_be_positive() -> None:
     with pytest.raises(ValueError, match="period must be > 0"):
-        run_tree(Scripted(), FakeBackend(), period=0)
+        run_tree(Scripted(), make_fake(), period=0)
 
 
 @pytest.fixture
-def fake_backend(monkeypatch: pytest.MonkeyPatch) -> list[FakeBackend]:
-    """`bt-gasket run` with the backend factory handing out FakeBackends."""
-    made: list[FakeBackend] = []
-
-    def create(args: object) -> FakeBackend:
-        made.append(InterruptingBackend(at=getattr(create, "interrupt_at", 10**9)))
-        return made[-1]
-
-    import bt_gasket.backends
-
-    monkeypatch.setattr(bt_gasket.backends, "create_backend", create)
-    return made
+def fake_backend(cli_backends: CliBackends) -> list[FakeBackend]:
+    """`bt-gasket run` handing out InterruptingBackends (never interrupting unless told)."""
+    cli_backends.make = lambda: InterruptingBackend(at=10**9)
+    return cli_backends.made
 
 
 def test_run_command_prints_the_outcome_and_every_summary_item(tmp_path, capsys, fake_backend):
@@ -225,12 +219,10 @@ def test_run_command_prints_the_outcome_and_every_summary_item(tmp_path, capsys,
     assert fake_backend[0].closed
 
 
-def test_run_command_exits_130_on_ctrl_c(tmp_path, capsys, fake_backend, monkeypatch):
+def test_run_command_exits_130_on_ctrl_c(tmp_path, capsys, fake_backend, cli_backends):
     path = tmp_path / "t.yaml"
     path.write_text(f"root: {{{HERE}:Scripted: {{script: [RUNNING]}}}}\n")
-    import bt_gasket.backends
-
-    monkeypatch.setattr(bt_gasket.backends.create_backend, "interrupt_at", 2, raising=False)
+    cli_backends.make = lambda: InterruptingBackend(at=2)
     assert main(["run", str(path), "--no-live"]) == 130
     out = capsys.readouterr().out
     assert "INTERRUPTED: 2 ticks" in out and "reason: interrupted (Ctrl-C)" in out
@@ -273,6 +265,6 @@ def test_a_broken_view_does_not_stop_the_run() -> None:
             pass
 
     root = tree(f"root: {{{HERE}:Scripted: {{script: [RUNNING, SUCCESS]}}}}")
-    result = run_tree(root, FakeBackend(), view=Broken())
+    result = run_tree(root, make_fake(), view=Broken())
     assert result.status == "SUCCESS" and result.ticks == 2
     assert result.reason == "Broken stopped: OSError: No space left on device"

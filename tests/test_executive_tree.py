@@ -11,6 +11,7 @@ from typing import ClassVar
 
 import py_trees
 import pytest
+from conftest import make_fake
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -61,39 +62,6 @@ class Probe(Skill):
     def update(self) -> Status:
         self.write("/probe", self.params.level)
         return Status.SUCCESS
-
-
-class Clock:
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def now(self) -> float:
-        return self.t
-
-
-class FakeBackend:
-    """A scripted clock and call counters: enough for the executive, no physics."""
-
-    name = "fake"
-
-    def __init__(self) -> None:
-        self.clock = Clock()
-        self.advances: list[float] = []
-        self.stops = 0
-        self.closed = False
-
-    def advance(self, dt: float) -> None:
-        self.advances.append(dt)
-        self.clock.t += dt
-
-    def stop(self) -> None:
-        self.stops += 1
-
-    def summary(self) -> dict[str, object]:
-        return {"alignment": 0.5, "ticks_seen": len(self.advances)}
-
-    def close(self) -> None:
-        self.closed = True
 
 
 def leaf(name: str, *script: str) -> str:
@@ -260,7 +228,7 @@ def test_eternal_guard_halts_its_child_when_the_condition_fails() -> None:
 
 def test_timeout_counts_backend_time_not_wall_time() -> None:
     root = build(decorated("timeout", leaf("slow", "RUNNING"), duration=0.05))
-    backend = FakeBackend()
+    backend = make_fake()
     result = run_tree(root, backend, period=0.02, time_limit=10.0)
     # ticks at t = 0, 0.02, 0.04 are within 0.05 s; the tick at t = 0.06 times out
     assert result.status == "FAILURE"
@@ -435,7 +403,7 @@ def test_remap_redirects_a_skill_write() -> None:
             children:
               - {HERE}:Probe: {{level: 4, remap: {{/probe: /probe_b}}}}
         """)
-    result = run_tree(root, FakeBackend())
+    result = run_tree(root, make_fake())
     assert result.status == "SUCCESS"
     storage = py_trees.blackboard.Blackboard.storage
     assert storage["/probe_b"] == 4.0

@@ -8,10 +8,12 @@ import json
 import textwrap
 
 import pytest
+from conftest import make_fake
 from rich.console import Console
-from test_executive_tree import HERE, FakeBackend, build, tick
+from test_executive_tree import HERE, build, tick
 
 from bt_gasket import blackboard as bb
+from bt_gasket.backends.fake import FakeBackend
 from bt_gasket.cli import main
 from bt_gasket.events import TickFrame
 from bt_gasket.executive import run_tree
@@ -113,7 +115,7 @@ def run_logged(tmp_path, view=None):
                               f"{HERE}:Scripted: {{name: press, script: [RUNNING, FAILURE, "
                               f"SUCCESS]}}"))
     path = tmp_path / "run.jsonl"
-    result = run_tree(root, FakeBackend(), period=0.1, log_path=path, view=view)
+    result = run_tree(root, make_fake(), period=0.1, log_path=path, view=view)
     return result, path
 
 
@@ -260,7 +262,7 @@ def test_live_view_keeps_the_final_picture_after_a_timeout() -> None:
     out = io.StringIO()
     view = LiveView(Console(file=out, width=100, color_system=None, force_terminal=False))
     root = build("root: {sequence: {name: top, children: [test_executive_run:Hold]}}")
-    result = run_tree(root, FakeBackend(), time_limit=0.1, view=view)
+    result = run_tree(root, make_fake(), time_limit=0.1, view=view)
     assert result.status == "TIMEOUT"
     last = out.getvalue().split("tick 5 | backend 0.10 s")[-1]
     assert "| TIMEOUT\n* top [sequence]\n  * hold -- holding, probe=None" in last

@@ -1,0 +1,42 @@
+"""Shared fixtures: the fake backend, alone or handed out by `bt-gasket run`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import pytest
+
+from bt_gasket.backends.fake import FakeBackend
+
+
+def make_fake() -> FakeBackend:
+    """A FakeBackend with instant motions and a summary item for the run command to print."""
+    return FakeBackend(summary={"alignment": 0.5})
+
+
+@dataclass
+class CliBackends:
+    """What `bt-gasket run` creates instead of a real backend: `make()`'s, kept in `made`."""
+
+    make: Callable[[], FakeBackend] = make_fake
+    made: list[FakeBackend] = field(default_factory=list)
+
+    def create(self, args: object) -> FakeBackend:
+        self.made.append(self.make())
+        return self.made[-1]
+
+
+@pytest.fixture
+def fake() -> FakeBackend:
+    return make_fake()
+
+
+@pytest.fixture
+def cli_backends(monkeypatch: pytest.MonkeyPatch) -> CliBackends:
+    """`bt-gasket run` with the backend factory handing out FakeBackends (set `make`)."""
+    import bt_gasket.backends
+
+    backends = CliBackends()
+    monkeypatch.setattr(bt_gasket.backends, "create_backend", backends.create)
+    return backends
