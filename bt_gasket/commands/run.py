@@ -27,6 +27,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="print one line per status change instead of the live view")
     p.add_argument("--log", metavar="FILE.jsonl",
                    help="record every status change and blackboard write (see `replay`)")
+    p.add_argument("--substitute", action="append", default=[], metavar="PATTERN=SPEC",
+                   help="replace the nodes whose path (names from the root joined by '/'; "
+                   "'*' within a name, '**' across names) matches PATTERN by a stand-in: "
+                   "always_success, always_failure, running, success_after:N, "
+                   "failure_after:N (repeatable; a pattern matching nothing is an error)")
     p.set_defaults(func=main)
 
 
@@ -35,13 +40,17 @@ def main(args: argparse.Namespace) -> int:
     from bt_gasket.errors import BtGasketError, ConfigError
     from bt_gasket.executive import run_tree
     from bt_gasket.tree import load_tree
+    from bt_gasket.tree.substitution import parse_rule, substitute
     from bt_gasket.view import LineView, LiveView
 
     if not args.period > 0:
         raise ConfigError(f"--period must be > 0 s, got {args.period}")
     if not (args.time_limit > 0 and math.isfinite(args.time_limit)):
         raise ConfigError(f"--time-limit must be > 0 s and finite, got {args.time_limit}")
+    rules = [parse_rule(text) for text in args.substitute]
     root = load_tree(args.tree)
+    if rules:
+        root = substitute(root, rules)
     try:
         backend = create_backend(args)
     except BtGasketError:
