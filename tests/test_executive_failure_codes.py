@@ -63,3 +63,12 @@ def test_a_skill_failing_with_an_unknown_code_is_refused() -> None:
     with pytest.raises(ValueError, match=r"unknown failure code 'misalinged' \(did you mean "
                                          r"misaligned\?\)"):
         Odd(name="odd").update()
+
+
+def test_docs_trees_lists_every_failure_code() -> None:
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "trees.md").read_text("utf-8")
+    table = doc.split("### Failure codes", 1)[1].split("\n## ", 1)[0]
+    missing = [c.value for c in FailureCode if c.value and f"`{c.value}`" not in table]
+    assert not missing, missing

@@ -58,7 +58,7 @@ def test_a_substituted_press_makes_the_run_succeed_through_the_api() -> None:
 
 
 def test_a_substituted_slide_makes_it_fail_with_the_stand_in_as_reason() -> None:
-    root = substitute(tree(), {"**/press": "always_success", "**/slide": "failure_after:2"})
+    root = substitute(tree(), {"*/press": "always_success", "*/slide": "failure_after:2"})
     result = run_tree(root, make_fake())
     assert (result.status, result.ticks) == ("FAILURE", 3)  # RUNNING twice, then FAILURE
     assert result.reason == "slide: stand-in (failure_after:2)"
@@ -77,11 +77,13 @@ def test_a_factory_builds_the_replacement_from_the_original() -> None:
     assert (result.status, result.ticks) == ("SUCCESS", 2)
 
 
-def test_star_stays_within_one_name_and_double_star_crosses() -> None:
-    with pytest.raises(ConfigError, match="matches no node"):
-        substitute(tree(), {"Binary+/*/press": "always_success"})
-    root = substitute(tree(), {"Binary+/**/press": "always_success"})
+def test_star_matches_across_levels_and_question_mark_one_character() -> None:
+    root = substitute(tree(), {"Binary+/*/press": "always_success"})  # two levels down
     assert run_tree(root, make_fake()).status == "SUCCESS"
+    root = substitute(tree(), {"Binary+/run the plan/step/pres?": "always_success"})
+    assert run_tree(root, make_fake()).status == "SUCCESS"
+    with pytest.raises(ConfigError, match="matches no node"):
+        substitute(tree(), {"run the plan/*/press": "always_success"})  # not from the root
 
 
 def test_the_root_itself_can_be_replaced() -> None:
@@ -116,12 +118,12 @@ def test_stand_ins_run_for_their_ticks_then_return_their_status(spec: str, ticks
 
 
 def test_a_pattern_matching_nothing_or_an_unknown_spec_is_an_error() -> None:
-    with pytest.raises(ConfigError, match=r"'\*\*/pres' matches no node .*did you mean "
+    with pytest.raises(ConfigError, match=r"'\*/pres' matches no node .*did you mean "
                                           r"'Binary\+/run the plan/step/press'"):
-        substitute(tree(), {"**/pres": "always_success"})
+        substitute(tree(), {"*/pres": "always_success"})
     with pytest.raises(ConfigError, match=r"unknown stand-in 'always_sucess' \(did you mean "
                                           r"always_success\?\)"):
-        substitute(tree(), {"**/press": "always_sucess"})
+        substitute(tree(), {"*/press": "always_sucess"})
 
 
 # --- through the CLI ------------------------------------------------------------------------
@@ -144,16 +146,16 @@ def test_run_substitute_makes_the_run_succeed(tree_file, capsys, cli_backends: C
 
 def test_run_substitute_is_repeatable_and_can_make_it_fail(tree_file, capsys,
                                                            cli_backends: CliBackends):
-    code = main(["run", str(tree_file), "--no-live", "--substitute", "**/press=always_success",
-                 "--substitute", "**/slide=failure_after:1"])
+    code = main(["run", str(tree_file), "--no-live", "--substitute", "*/press=always_success",
+                 "--substitute", "*/slide=failure_after:1"])
     assert code == 1
     assert "reason: slide: stand-in (failure_after:1)" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(("rule", "message"), [
-    ("**/pres=always_success", "substitution pattern '**/pres' matches no node"),
-    ("**/press=sometimes", "unknown stand-in 'sometimes'"),
-    ("**/press", "--substitute takes PATTERN=SPEC"),
+    ("*/pres=always_success", "substitution pattern '*/pres' matches no node"),
+    ("*/press=sometimes", "unknown stand-in 'sometimes'"),
+    ("*/press", "--substitute takes PATTERN=SPEC"),
 ])
 def test_run_substitute_errors_are_one_line_with_exit_2(tree_file, capsys, rule, message,
                                                         cli_backends: CliBackends):

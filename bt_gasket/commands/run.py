@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="record every status change and blackboard write (see `replay`)")
     p.add_argument("--substitute", action="append", default=[], metavar="PATTERN=SPEC",
                    help="replace the nodes whose path (names from the root joined by '/'; "
-                   "'*' within a name, '**' across names) matches PATTERN by a stand-in: "
+                   "'*' matches any characters) matches PATTERN by a stand-in: "
                    "always_success, always_failure, running, success_after:N, "
                    "failure_after:N (repeatable; a pattern matching nothing is an error)")
     p.set_defaults(func=main)

@@ -2,8 +2,9 @@
 
 BehaviorTree.CPP's substitution rules (`addSubstitutionRule`): the production tree runs
 unchanged except where a rule names a node. A node's path is the names from the root down,
-joined by '/' (`Binary+/run the plan/each step/press`); in a pattern `*` matches within one
-name, `**` across any number of them and `?` one character. A rule replaces each node its
+joined by '/' (`Binary+/run the plan/each step/press`); a pattern is a glob over it, as in
+BehaviorTree.CPP: `*` matches any run of characters ('/' included, so `Binary+/*/press` finds
+a press at any depth) and `?` one character. A rule replaces each node its
 pattern matches (the first rule that matches wins, and nothing below a replaced node is
 looked at) by a stand-in spec or by `factory(original) -> Behaviour`. Stand-ins, after
 BehaviorTree.CPP's TestNode: `always_success`, `always_failure`, `running` (forever), and
@@ -166,22 +167,8 @@ def _replace(node: Behaviour, replacement: Behaviour) -> None:
 
 @functools.lru_cache(maxsize=256)
 def _regex(pattern: str) -> re.Pattern[str]:
-    out = []
-    i = 0
-    while i < len(pattern):
-        if pattern.startswith("**", i):
-            out.append(".*")
-            i += 2
-        elif pattern[i] == "*":
-            out.append("[^/]*")
-            i += 1
-        elif pattern[i] == "?":
-            out.append("[^/]")
-            i += 1
-        else:
-            out.append(re.escape(pattern[i]))
-            i += 1
-    return re.compile("".join(out))
+    return re.compile("".join(".*" if c == "*" else "." if c == "?" else re.escape(c)
+                              for c in pattern))
 
 
 def _no_match(pattern: str, paths: list[str]) -> str:
@@ -191,4 +178,4 @@ def _no_match(pattern: str, paths: list[str]) -> str:
                                                       n=1, cutoff=0.6)]
     hint = f" (did you mean {close[0]!r}?)" if close else f" (paths look like {paths[-1]!r})"
     return (f"substitution pattern {pattern!r} matches no node of the tree{hint}; a path is "
-            "the node names from the root joined by '/', '*' within a name, '**' across names")
+            "the node names from the root joined by '/', and '*' matches any characters")
