@@ -22,6 +22,8 @@ from typing import Protocol, runtime_checkable
 
 from py_trees.common import Status
 
+from bt_gasket.errors import SafetyLimitError
+
 # The value types of the protocol live in the geometry layer (perception uses them without a
 # backend); they are re-exported here because every backend speaks them.
 from bt_gasket.geometry.camera import CameraModel, Frame
