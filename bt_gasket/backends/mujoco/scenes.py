@@ -11,10 +11,16 @@ from bt_gasket.backends.mujoco.sampling import (  # noqa: F401
     along_channel,
     channel_clearance,
     polygon_distance,
-    resample_xy,
     sample_channel_pose,
     sample_gasket,
 )
+from bt_gasket.geometry.paths import resample
+
+
+def resample_xy(points, n, length):  # type: ignore[no-untyped-def]
+    """Deprecated: bt_gasket.geometry.paths.resample(points, n, length=length)."""
+    return resample(points, n, length=length)
+
 
 warnings.warn("bt_gasket.backends.mujoco.scenes is deprecated; import from "
               "bt_gasket.backends.mujoco.sampling", DeprecationWarning, stacklevel=2)
