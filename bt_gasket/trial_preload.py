@@ -1,16 +1,10 @@
-"""Imported once by the local pool's fork server, so every trial process starts warm and runs
-the code (skills included) as it was when the batch started, whatever is edited meanwhile.
+"""Deprecated: moved to bt_gasket.trials.preload (this shim goes in the next release)."""
 
-The twin's module goes first: it picks MuJoCo's GL backend before MuJoCo is imported.
-"""
+import sys
+import warnings
 
-from __future__ import annotations
+import bt_gasket.trials.preload as _new
 
-import bt_gasket.backends.mujoco.backend
-import bt_gasket.executive
-import bt_gasket.perception
-import bt_gasket.trials
-import bt_gasket.vision_metrics  # noqa: F401
-from bt_gasket.tree.registry import default_registry
-
-default_registry()  # imports every skill module now, in the fork server
+warnings.warn("bt_gasket.trial_preload moved to bt_gasket.trials.preload; "
+              "the old path goes in the next release", DeprecationWarning, stacklevel=2)
+sys.modules[__name__] = _new

@@ -25,7 +25,7 @@ import numpy as np
 from bt_gasket.backends.base import Frame
 from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.geometry.channels import channel_def
-from bt_gasket.trial_records import VisionScore, bin_label
+from bt_gasket.trials.records import VisionScore, bin_label
 
 SAMPLES = 160  # centreline samples: ~4 mm apart on a 26.5 in channel
 COVER_SHARE = 0.5  # of a groove-wide disc that must be gasket for the point to count aligned

@@ -53,6 +53,10 @@ class Misbehave(py_trees.behaviour.Behaviour):
         if self.action == "kill" and not Path(self.marker).exists():
             Path(self.marker).touch()
             os.kill(os.getpid(), signal.SIGKILL)
+        if self.action == "kill_always":
+            os.kill(os.getpid(), signal.SIGKILL)
+        if self.action == "stop":  # SIGSTOP: the worker hangs, as if the host froze
+            os.kill(os.getpid(), signal.SIGSTOP)
         return Status.RUNNING
 
 
@@ -135,18 +139,28 @@ def test_a_crashing_trial_is_recorded_with_its_reason_and_the_batch_goes_on(
     assert {r["status"] for r in others} == {"TIMEOUT"}
 
 
-def test_a_killed_worker_loses_only_its_trial_which_reruns_on_resume(tmp_path: Path,
-                                                                     capsys) -> None:
+def test_a_killed_worker_loses_only_its_trial_which_runs_again_in_the_batch(
+        tmp_path: Path) -> None:
     out = tmp_path / "results"
     marker = tmp_path / "killed-once"
     killer = tree(tmp_path, "killer", action="kill", on_seed=1, marker=str(marker))
     args = (str(killer), "--channel", "straight", "-n", "3", "--out", str(out))
-    assert run_cli(*args) == 1
-    assert "lost" in capsys.readouterr().err
-    assert marker.exists()
-    assert sorted(r["seed"] for r in records(out)) == [0, 2]
     assert run_cli(*args) == 0
-    assert sorted(r["seed"] for r in records(out)) == [0, 1, 2]
+    assert marker.exists()  # seed 1's first worker was killed ...
+    recs = records(out)  # ... and its rerun finished it: one record each, none a crash
+    assert sorted(r["seed"] for r in recs) == [0, 1, 2]
+    assert {r["status"] for r in recs} == {"TIMEOUT"}
+
+
+def test_a_trial_whose_worker_is_always_killed_stays_lost_and_exits_1(tmp_path: Path,
+                                                                      capsys) -> None:
+    out = tmp_path / "results"
+    killer = tree(tmp_path, "killer", action="kill_always", on_seed=1)
+    args = (str(killer), "--channel", "straight", "-n", "2", "--out", str(out))
+    assert run_cli(*args) == 1
+    err = capsys.readouterr().err
+    assert "1 trial(s) lost with their worker, each run 3 times" in err
+    assert [r["seed"] for r in records(out)] == [0]  # never recorded as a crash
 
 
 def test_a_record_torn_by_a_killed_driver_is_dropped_and_its_trial_reruns(
@@ -269,7 +283,7 @@ def test_a_strategy_tree_trial_records_plan_progress_vision_scores_and_its_tick_
 
 
 def test_a_results_folder_in_use_by_another_batch_is_refused(tmp_path: Path, capsys) -> None:
-    from bt_gasket.trial_records import exclusive
+    from bt_gasket.trials.records import exclusive
 
     idle = tree(tmp_path, "idle", on_seed=-5)
     with exclusive(tmp_path / "r"):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bt_gasket.cli import main
-from bt_gasket.trial_records import ResultsFile, TrialRecord
+from bt_gasket.trials.records import ResultsFile, TrialRecord
 
 
 def write(out: Path, tree: str, channel: str, values: list[tuple[float, float]],
@@ -71,7 +71,7 @@ def test_markdown_puts_the_paper_row_after_the_twin_rows_of_its_method(
 def test_plot_and_rich_output(tmp_path: Path, capsys) -> None:
     write(tmp_path / "r", "binary", "curved", [(0.9, 0.6), (0.8, 0.2)])
     png = tmp_path / "table.png"
-    assert main(["table", str(tmp_path / "r"), "--plot", str(png)]) == 0
+    assert main(["table", str(tmp_path / "r"), "--format", "rich", "--plot", str(png)]) == 0
     out = capsys.readouterr().out
     assert "Binary Search (paper)" in out and "Table 1" in out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

@@ -34,8 +34,9 @@ def bench_tree() -> Path:
 
 
 def run(args: argparse.Namespace) -> dict:
-    from bt_gasket.executors import create_executor
-    from bt_gasket.trials import WORKER_PRELOAD, make_tasks, run_batch
+    from bt_gasket.trials.batch import WORKER_PRELOAD, run_batch
+    from bt_gasket.trials.pools import create_executor
+    from bt_gasket.trials.tasks import make_tasks
 
     tree = bench_tree()
     per_channel = args.n if args.n is not None else (1 if args.quick else 2)
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> dict:
     rate = len(records) / report.wall_time * 3600 if report.wall_time > 0 else 0.0
     return {
         "tree": tree.name,
-        "jobs": args.jobs,
+        "jobs": executor.jobs,
         "channels": per,
         "batch_wall_s": round(report.wall_time, 1),
         "trials_per_hour": round(rate, 1),

@@ -12,8 +12,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("results", nargs="+", metavar="RESULTS",
                    help="results folders (or trials.jsonl files) written by `bt-gasket trials`")
-    p.add_argument("--format", choices=("rich", "markdown", "json"), default="rich",
-                   help="rich table (default), Markdown, or JSON")
+    p.add_argument("--format", choices=("rich", "markdown", "json"), default=None,
+                   help="rich table (the default on a terminal), Markdown (the default when "
+                   "the output is piped or redirected), or JSON")
     p.add_argument("--scores", choices=("auto", "twin", "vision"), default="auto",
                    help="bin the twin's ground truth, the camera-only scores, or the first "
                    "available (default)")
@@ -27,23 +28,28 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     import json
+    import sys
     from dataclasses import asdict
     from pathlib import Path
 
     from rich.console import Console
 
     from bt_gasket.errors import ConfigError
-    from bt_gasket.results_table import (
+    from bt_gasket.trials.records import load_records
+    from bt_gasket.trials.table import (
         agreement_text,
         build_rows,
+        check_plot_path,
         plot,
         reasons_text,
         to_markdown,
         to_rich,
         vision_agreement,
     )
-    from bt_gasket.trial_records import load_records
 
+    if args.plot:
+        check_plot_path(Path(args.plot))  # before any work: a typo must not cost the table
+    fmt = args.format or ("rich" if sys.stdout.isatty() else "markdown")
     records = load_records(args.results)
     if args.tree:
         records = [r for r in records if r.tree in set(args.tree)]
@@ -52,25 +58,37 @@ def main(args: argparse.Namespace) -> int:
                           + (f" for trees {args.tree}" if args.tree else ""))
     rows = build_rows(records, args.scores)
     agreement = vision_agreement(records)
-    if args.format == "markdown":
+    if fmt == "markdown":
         print(to_markdown(rows, agreement), end="")
-    elif args.format == "json":
+    elif fmt == "json":
         out = [{**asdict(r), "reasons": dict(r.reasons), "code_versions": sorted(r.code_versions),
                 "paper": asdict(r.paper) if r.paper else None,
                 "mean_alignment": r.mean_alignment, "mean_insertion": r.mean_insertion,
                 "mean_time": r.mean_time, "successes": r.successes} for r in rows]
-        print(json.dumps({"rows": out, "vision_agreement": asdict(agreement) if agreement
-                          else None}, indent=2, default=str))
+        print(json.dumps(_finite({"rows": out, "vision_agreement": asdict(agreement)
+                                  if agreement else None}), indent=2, default=str))
     else:
-        console = Console()
+        # piped into a file with --format rich: the whole width, never cells cut to "…"
+        console = Console() if sys.stdout.isatty() else Console(width=250)
         console.print(to_rich(rows, f"Table 1: {len(records)} trials ({args.scores} scores) "
                                     "beside the paper's 100 physical trials"))
         console.print("A = alignment, I = insertion (trials per quartile bin); time = mean "
                       "backend time per trial", style="dim")
         if agreement is not None:
             console.print(agreement_text(agreement))
-    if args.reasons and args.format != "json":
+    if args.reasons and fmt != "json":
         print(reasons_text(rows))
     if args.plot:
         plot(rows, Path(args.plot))
     return 0
+
+
+def _finite(value: object) -> object:
+    """NaN means "none" in the table's numbers; JSON has no NaN, so it becomes null."""
+    if isinstance(value, float) and value != value:
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value

@@ -21,11 +21,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-n", "--trials", type=int, default=10, dest="n",
                    help="trials per tree and channel (default 10, as in the paper)")
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    p.add_argument("--jobs", type=int, default=2, help="trials in parallel (default 2)")
+    p.add_argument("--jobs", type=int, default=2,
+                   help="trials in parallel (default 2; capped at this machine's CPUs unless "
+                   "--address names a cluster)")
     p.add_argument("--out", default="results", help="results folder (default results/)")
     p.add_argument("--time-limit", type=float, default=600.0,
                    help="seconds of backend time per trial (default 600, the paper's)")
     p.add_argument("--period", type=float, default=0.02, help="control period, s")
+    p.add_argument("--watchdog-factor", type=float, default=5.0, metavar="F",
+                   help="end a trial as hung after F times its expected wall time (its time "
+                   "limit over the slowest real-time factor seen, at least 60 s); default 5")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="local processes (default) or a Ray cluster")
     p.add_argument("--address", default=None,
@@ -52,15 +57,13 @@ def main(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from bt_gasket.errors import ConfigError
-    from bt_gasket.executors import create_executor
-    from bt_gasket.trial_progress import ProgressDisplay
-    from bt_gasket.trials import WORKER_PRELOAD, make_tasks, run_batch
+    from bt_gasket.trials.batch import LOST_RERUNS, WORKER_PRELOAD, run_batch
+    from bt_gasket.trials.pools import Watchdog, create_executor
+    from bt_gasket.trials.progress import ProgressDisplay
+    from bt_gasket.trials.tasks import make_tasks
 
     channels = parse_channels(args.channel)
-    if args.n < 1:
-        raise ConfigError(f"-n {args.n}: need at least one trial")
-    if not args.time_limit > 0 or not args.period > 0:
-        raise ConfigError("--time-limit and --period must be positive seconds")
+    check_numbers(args)
     for tree in args.trees:
         validate_tree(tree)
     backend_options = {"twin_param": sorted(args.twin_param), "grasp": args.grasp,
@@ -81,7 +84,8 @@ def main(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
     try:
         with display:
-            report = run_batch(tasks, executor, args.out, listener=display.listener)
+            report = run_batch(tasks, executor, args.out, listener=display.listener,
+                               watchdog=Watchdog(factor=args.watchdog_factor))
     finally:
         signal.signal(signal.SIGTERM, previous)
     display.print_report(report, Path(args.out))
@@ -90,10 +94,34 @@ def main(args: argparse.Namespace) -> int:
               "to resume", file=sys.stderr)
         return 130
     if report.lost:
-        print(f"bt-gasket: {len(report.lost)} trial(s) lost with their worker; rerun the same "
-              "command to run them again", file=sys.stderr)
+        print(f"bt-gasket: {len(report.lost)} trial(s) lost with their worker, each run "
+              f"{1 + LOST_RERUNS} times; rerun the same command to run them again",
+              file=sys.stderr)
         return 1
     return 0
+
+
+MAX_SEED = 2**32 - 1
+
+
+def check_numbers(args: argparse.Namespace) -> None:
+    """Refuse impossible numbers up front, by the flag's name, before any trial starts."""
+    import math
+
+    from bt_gasket.errors import ConfigError
+
+    if args.n < 1:
+        raise ConfigError(f"-n {args.n}: need at least one trial")
+    if args.seed < 0 or args.seed + args.n - 1 > MAX_SEED:
+        raise ConfigError(f"--seed {args.seed}: seeds run from 0 to {MAX_SEED} (with -n "
+                          f"{args.n}, the first seed can be at most {MAX_SEED - args.n + 1})")
+    for flag, value in (("--time-limit", args.time_limit), ("--period", args.period),
+                        ("--watchdog-factor", args.watchdog_factor)):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{flag} {value}: must be a positive, finite number")
+    if args.period > args.time_limit:
+        raise ConfigError(f"--period {args.period}: longer than --time-limit "
+                          f"{args.time_limit}")
 
 
 def _stop_like_ctrl_c(signum: int, frame: object) -> None:
