@@ -16,7 +16,8 @@ def test_bench_trials_reports_seconds_per_trial_per_channel_and_trials_per_hour(
     monkeypatch.setenv("BT_GASKET_BENCH_TREE", str(tree))
     assert main(["bench", "trials", "--json", "-n", "1", "--jobs", "2"]) == 0
     figures = json.loads(capsys.readouterr().out)
-    assert figures["tree"] == "quick.yaml" and figures["jobs"] == min(2, len(os.sched_getaffinity(0)))
+    assert figures["tree"] == "quick.yaml"
+    assert figures["jobs"] == min(2, len(os.sched_getaffinity(0)))  # capped at the CPUs
     assert sorted(figures["channels"]) == ["curved", "straight", "trapezoid"]
     for channel in figures["channels"].values():
         assert channel["trials"] == 1 and channel["successes"] == 1

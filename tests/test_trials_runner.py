@@ -57,6 +57,8 @@ class Misbehave(py_trees.behaviour.Behaviour):
             os.kill(os.getpid(), signal.SIGKILL)
         if self.action == "stop":  # SIGSTOP: the worker hangs, as if the host froze
             os.kill(os.getpid(), signal.SIGSTOP)
+        if self.action == "wait_for":  # idle until the marker file exists, then succeed
+            return Status.SUCCESS if Path(self.marker).exists() else Status.RUNNING
         return Status.RUNNING
 
 

@@ -405,6 +405,7 @@ class RayExecutor:
             "log_to_driver": False,
         }
         if self.address is None:
+            options["address"] = "local"  # a new instance: never join another's cluster here
             package_root = os.path.dirname(os.path.dirname(os.path.dirname(
                 os.path.abspath(__file__))))
             path = os.pathsep.join([package_root, *sys.path])
@@ -414,7 +415,8 @@ class RayExecutor:
             )
         else:
             options["address"] = self.address
-        bind = _loopback_only() if self.address is None else contextlib.nullcontext()
+        local = self.address is None or _is_loopback(self.address)
+        bind = _loopback_only() if local else contextlib.nullcontext()
         try:
             with bind:
                 ray.init(**options)
@@ -423,9 +425,15 @@ class RayExecutor:
             raise ConfigError(f"cannot start Ray on {where}: {exc}") from exc
 
 
+def _is_loopback(address: str) -> bool:
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
 @contextlib.contextmanager
 def _loopback_only() -> Iterator[None]:
-    """Make a Ray instance started here use 127.0.0.1 as its node address.
+    """Make Ray use 127.0.0.1 as this node's address (an instance started here, or a driver
+    joining a cluster on loopback).
 
     Ray finds a node's address by routing a UDP socket towards a public DNS server, which an
     air-gapped cell has no route to, and `_node_ip_address="127.0.0.1"` is turned back into
