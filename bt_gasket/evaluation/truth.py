@@ -17,10 +17,12 @@ A backend that knows the true state (the twin) MAY offer `truth()`, returning an
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
-from typing import Protocol, runtime_checkable
+from typing import Annotated, Protocol, runtime_checkable
 
 import numpy as np
+from pydantic import AfterValidator
 
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec, Pose2D
 from bt_gasket.geometry.paths import resample
@@ -64,6 +66,27 @@ class Outcome:
 def percent_bin(fraction: float) -> str:
     """The paper's bin of a fraction: [0, .25) -> "0-25", ..., [.75, 1] -> "75-100"."""
     return BINS[min(int(np.clip(fraction, 0.0, 1.0) * 4), 3)]
+
+
+def bin_label(fraction: float | None) -> str | None:
+    """The paper's quartile bin of a share: [0, .25), [.25, .5), [.5, .75), [.75, 1].
+
+    The one place trials and tables bin a value (the paper's bins, percent_bin).
+    """
+    if fraction is None:
+        return None
+    if not math.isfinite(fraction):
+        raise ValueError(f"cannot bin {fraction}")
+    return percent_bin(fraction)
+
+
+def _share(value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and 0.0 <= value <= 1.0):
+        raise ValueError(f"{value} is not a share in [0, 1]")
+    return value
+
+
+Share = Annotated[float | None, AfterValidator(_share)]
 
 
 def lateral_offsets(points_xy: np.ndarray, channel: ChannelDef, pose: Pose2D) -> np.ndarray:

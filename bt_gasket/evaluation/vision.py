@@ -22,12 +22,13 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
 from bt_gasket.blackboard import ChannelEstimate
+from bt_gasket.evaluation.truth import Share, bin_label
 from bt_gasket.geometry.camera import Frame
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.geometry.paths import resample
-from bt_gasket.trial_records import VisionScore, bin_label
 
 __all__ = [
     "ChannelLine",
@@ -44,6 +45,20 @@ RAISED_HEIGHTS = (0.002, 0.004, 0.006)  # above the rim, m, probed in the front 
 RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
 ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
 NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
+
+
+class VisionScore(BaseModel):
+    """Alignment and insertion judged from camera images only, as on a real cell."""
+
+    model_config = ConfigDict(extra="allow")
+
+    alignment: Share = None
+    insertion: Share = None
+    alignment_bin: str | None = None
+    insertion_bin: str | None = None
+    iou: float | None = None  # gasket mask vs aligned channel mask (the authors' helper)
+    method: str = ""
+    error: str | None = None  # why a score could not be computed
 
 
 @dataclass
