@@ -29,6 +29,7 @@ from bt_gasket.backends.base import (
 from bt_gasket.backends.ur5.camera import Camera, check_size, load_camera_model
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.dryrun import DryRunRobot
+from bt_gasket.backends.ur5.envelope import CommandGuard
 from bt_gasket.backends.ur5.frames import CellFrames
 from bt_gasket.backends.ur5.gripper import (
     DryRunGripper,
@@ -137,7 +138,8 @@ class UR5Backend:
             if not cfg.robot_ip:
                 raise ConfigError("robot_ip is not set in robot.yaml (or use --dry-run)")
             interfaces = connect_rtde(cfg.robot_ip, cfg.connection, self._sleep)
-        self._link = RtdeLink(interfaces, self.stream, self.clock.now)
+        self._link = RtdeLink(interfaces, self.stream, self.clock.now,
+                              CommandGuard(cfg, self.frames))
         self._link.cmd("setTcp", list(cfg.tcp_offset))
         self._link.cmd("setPayload", cfg.payload_kg, list(cfg.payload_cog))
         if cfg.connection.watchdog_hz > 0:

@@ -11,37 +11,52 @@ from pathlib import Path
 from typing import Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from bt_gasket.backends.base import Pose, Workspace
+from bt_gasket.backends.ur5.envelope import JOINT_LIMIT_RAD, UR5_REACH_M
 from bt_gasket.errors import ConfigError
 
 Vec6 = tuple[float, float, float, float, float, float]
 Vec3 = tuple[float, float, float]
 
+MAX_TOOL_OFFSET_M = 0.3  # a TCP or centre of gravity further from the flange is a typo
+TWO_PI = 2 * math.pi
+
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # NaN or infinity anywhere would reach ur_rtde as a target (a NaN rotation becomes [0, 0, 0],
+    # the tool pointing up), so every number must be finite.
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class FramePose(_Section):
     """Where the world frame (table surface, z up) lies in the robot's base frame."""
 
-    x: float = 0.0
-    y: float = 0.42
-    z: float = -0.018
-    yaw: float = 0.0
+    x: float = Field(0.0, ge=-UR5_REACH_M, le=UR5_REACH_M)  # the table origin is within reach
+    y: float = Field(0.42, ge=-UR5_REACH_M, le=UR5_REACH_M)
+    z: float = Field(-0.018, ge=-0.5, le=0.5)
+    yaw: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)
 
 
 class WorkspaceBox(_Section):
     """The box, in the world frame, that every commanded TCP target must lie in."""
 
-    xmin: float = -0.50
-    xmax: float = 0.50
-    ymin: float = -0.45
-    ymax: float = 0.35
-    zmin: float = 0.0  # the table surface: nothing is commanded below it
-    zmax: float = 0.45
+    # Each bound within the UR5's reach of the world origin (the reach about the base is
+    # checked with world_in_base below, and for every target by the envelope).
+    xmin: float = Field(-0.50, ge=-2 * UR5_REACH_M, le=2 * UR5_REACH_M)
+    xmax: float = Field(0.50, ge=-2 * UR5_REACH_M, le=2 * UR5_REACH_M)
+    ymin: float = Field(-0.45, ge=-2 * UR5_REACH_M, le=2 * UR5_REACH_M)
+    ymax: float = Field(0.35, ge=-2 * UR5_REACH_M, le=2 * UR5_REACH_M)
+    zmin: float = Field(0.0, ge=0.0, le=UR5_REACH_M)  # the table surface: nothing below it
+    zmax: float = Field(0.45, ge=0.0, le=UR5_REACH_M)
 
     @model_validator(mode="after")
     def _ordered(self) -> WorkspaceBox:
@@ -75,7 +90,7 @@ class PressSettings(_Section):
 
     control_period_s: float = Field(0.01, gt=0, le=0.05)  # the seed's 10 ms
     force_window: int = Field(4, ge=1, le=50)  # mean of the last N readings (the seed's 4)
-    timeout_s: float = Field(10.0, gt=0)
+    timeout_s: float = Field(10.0, gt=0, le=120)
     servo_lookahead_s: float = Field(0.1, ge=0.03, le=0.2)
     servo_gain: float = Field(300.0, ge=100, le=2000)
 
@@ -117,7 +132,7 @@ class CameraSettings(_Section):
 
 
 class ConnectionSettings(_Section):
-    frequency: float = -1.0  # RTDE frequency, Hz; -1: 500 on e-Series, 125 on CB3
+    frequency: float = Field(-1.0, ge=-1, le=500)  # RTDE Hz; -1: 500 on e-Series, 125 on CB3
     retries: int = Field(3, ge=0, le=20)  # reconnect attempts after a lost connection
     retry_delay_s: float = Field(1.0, ge=0, le=30)
     watchdog_hz: float = Field(0.0, ge=0, le=500)  # 0: off (see docs/ur5.md)
@@ -128,20 +143,27 @@ class DryRunSettings(_Section):
     """What `--dry-run` pretends: a spring-like surface so presses and slides can end."""
 
     home_pose: tuple[float, float, float, float] = (0.0, -0.40, 0.30, 0.0)  # world x y z yaw
-    surface_z: float = 0.0125  # world z where pretend contact begins, m
-    stiffness: float = Field(20000.0, gt=0)  # N/m
-    grasp_width_m: float = Field(0.0127, ge=0)
+    surface_z: float = Field(0.0125, ge=-1.0, le=1.0)  # world z of pretend contact (-1: none)
+    stiffness: float = Field(20000.0, gt=0, le=1e7)  # N/m
+    grasp_width_m: float = Field(0.0127, ge=0, le=0.3)
+
+    @field_validator("home_pose")
+    @classmethod
+    def _yaw_in_range(cls, pose: tuple[float, float, float, float]) -> tuple[float, ...]:
+        if abs(pose[3]) > TWO_PI:
+            raise ValueError(f"yaw {pose[3]} must be radians within +-2 pi")
+        return pose
 
 
 class RobotConfig(_Section):
     robot_ip: str | None = None
     world_in_base: FramePose = FramePose()
     tcp_offset: Vec6 = (0.0, 0.0, 0.17, 0.0, 0.0, 0.0)  # flange to TCP, m and rotation vector
-    payload_kg: float = Field(1.0, ge=0, le=5.0)
+    payload_kg: float = Field(1.0, ge=0, le=5.0)  # the UR5's rated payload is 5 kg
     payload_cog: Vec3 = (0.0, 0.0, 0.06)
     home_joints: Vec6 = (-1.0758, -1.5193, -1.6563, -1.5371, 1.5727, 0.4934)
-    yaw_offset: float = 0.0  # jaw closing axis relative to the tool x axis, rad
-    neutral_yaw: float = 0.0  # targets are folded to within 90 deg of this (jaws are symmetric)
+    yaw_offset: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)  # jaw axis from the tool x axis, rad
+    neutral_yaw: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)  # targets fold to within 90 deg
     workspace: WorkspaceBox = WorkspaceBox()
     limits: Limits = Limits()
     press: PressSettings = PressSettings()
@@ -151,14 +173,57 @@ class RobotConfig(_Section):
     connection: ConnectionSettings = ConnectionSettings()
     dry_run: DryRunSettings = DryRunSettings()
 
+    @field_validator("tcp_offset")
+    @classmethod
+    def _tcp_near_flange(cls, tcp: Vec6) -> Vec6:
+        if any(abs(v) > MAX_TOOL_OFFSET_M for v in tcp[:3]):
+            raise ValueError(f"the TCP {list(tcp[:3])} m must lie within "
+                             f"{MAX_TOOL_OFFSET_M} m of the flange on every axis")
+        if math.hypot(*tcp[3:]) > math.pi:
+            raise ValueError(f"the rotation vector {list(tcp[3:])} must have a norm of at most "
+                             "pi rad")
+        return tcp
+
+    @field_validator("payload_cog")
+    @classmethod
+    def _cog_near_flange(cls, cog: Vec3) -> Vec3:
+        if any(abs(v) > MAX_TOOL_OFFSET_M for v in cog):
+            raise ValueError(f"{list(cog)} m must lie within {MAX_TOOL_OFFSET_M} m of the "
+                             "flange on every axis")
+        return cog
+
+    @field_validator("home_joints")
+    @classmethod
+    def _joints_in_range(cls, q: Vec6) -> Vec6:
+        if any(abs(v) > JOINT_LIMIT_RAD for v in q):
+            raise ValueError(f"{list(q)} must be radians within the UR5's +-2 pi joint range")
+        return q
+
     @model_validator(mode="after")
     def _home_inside(self) -> RobotConfig:
         x, y, z, _ = self.dry_run.home_pose
         if not self.workspace.as_workspace().contains(x, y, z):
             raise ValueError(f"dry_run.home_pose {self.dry_run.home_pose} lies outside workspace")
-        if any(abs(q) > 2 * math.pi for q in self.home_joints):
-            raise ValueError("home_joints must be radians within +-2 pi")
+        self._box_within_reach()
         return self
+
+    def _box_within_reach(self) -> None:
+        """A box reaching past the arm or below the table would let the envelope pass targets
+        the arm cannot reach or the tool would drive into the table."""
+        w, box = self.world_in_base, self.workspace
+        c, s = math.cos(w.yaw), math.sin(w.yaw)
+        for x in (box.xmin, box.xmax):
+            for y in (box.ymin, box.ymax):
+                bx, by = w.x + c * x - s * y, w.y + s * x + c * y
+                if max(abs(bx), abs(by)) > UR5_REACH_M:
+                    raise ValueError(
+                        f"workspace corner ({x:g}, {y:g}) lies at base ({bx:.3f}, {by:.3f}) m, "
+                        f"beyond the UR5's {UR5_REACH_M} m reach of the base along an axis")
+        for name in ("zmin", "zmax"):
+            bz = w.z + getattr(box, name)
+            if abs(bz) > UR5_REACH_M:
+                raise ValueError(f"workspace.{name} lies at base z {bz:.3f} m, beyond the "
+                                 f"UR5's {UR5_REACH_M} m reach")
 
     @property
     def box(self) -> Workspace:
@@ -188,12 +253,13 @@ def load_robot_config(path: str | Path | None) -> RobotConfig:
         config = RobotConfig.model_validate(raw)
     except ValidationError as exc:
         err = exc.errors()[0]
-        where = ".".join(str(part) for part in err["loc"]) or "(top level)"
-        shown = "input" in err and err["type"] != "missing"
+        where = ".".join(str(part) for part in err["loc"])
+        shown = "input" in err and err["type"] not in ("missing", "value_error")
         value = f" (got {_short(err['input'])})" if shown else ""
         if err["type"] == "extra_forbidden":
             raise ConfigError(f"{p}: unknown setting {where!r}; see examples/robot.yaml") from None
-        raise ConfigError(f"{p}: {where}: {err['msg']}{value}") from None
+        msg = str(err["msg"]).removeprefix("Value error, ")
+        raise ConfigError(f"{p}: {where + ': ' if where else ''}{msg}{value}") from None
     base = p.parent
     camera = config.camera
     updates = {"calibration": _relative(base, camera.calibration)}

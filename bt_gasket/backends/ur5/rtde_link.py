@@ -76,10 +76,12 @@ class RtdeLink:
     """Checked, logged access to the robot. Commands raise BackendError; reads never log."""
 
     def __init__(self, interfaces: RtdeInterfaces, stream: CommandStream,
-                 now: Callable[[], float]) -> None:
+                 now: Callable[[], float],
+                 guard: Callable[[str, tuple[Any, ...]], None] | None = None) -> None:
         self.interfaces = interfaces
         self.stream = stream
         self.now = now
+        self.guard = guard  # the safety envelope's last check; raises to refuse a command
 
     @property
     def control(self) -> Any:
@@ -94,6 +96,8 @@ class RtdeLink:
         return self.interfaces.io
 
     def _call(self, interface: str, target: Any, name: str, args: tuple[Any, ...]) -> Any:
+        if self.guard is not None:
+            self.guard(name, args)
         self.stream.rtde(self.now(), interface, name, args)
         try:
             result = getattr(target, name)(*args)

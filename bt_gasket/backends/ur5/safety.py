@@ -1,7 +1,10 @@
 """The safety envelope: every motion is checked against robot.yaml before a command is sent.
 
-A target outside the workspace box, or a speed, force or travel over its cap, raises
-SafetyLimitError quoting the value and the setting that limits it, so nothing has moved.
+A target outside the workspace box or the UR5's reach, a tool leaning more than
+`envelope.TOOL_CONE_DEG` from straight down, joints outside the UR5's range, or a speed, force
+or travel over its cap, raises SafetyLimitError quoting the value and the setting that limits
+it, so nothing has moved. `envelope.CommandGuard` checks the commands themselves as they are
+sent, the second half of the same envelope.
 The robot's own state (protective and emergency stops) is watched by the backend each control
 step through `RtdeLink.fault`.
 """
@@ -12,6 +15,13 @@ import math
 
 from bt_gasket.backends.base import Grasp, Home, MoveTo, Pose, PressUntil, Release, Slide
 from bt_gasket.backends.ur5.config import RobotConfig
+from bt_gasket.backends.ur5.envelope import (
+    JOINT_LIMIT_RAD,
+    TOOL_CONE_DEG,
+    UR5_REACH_M,
+    tool_tilt_deg,
+)
+from bt_gasket.backends.ur5.frames import CellFrames
 from bt_gasket.errors import SafetyLimitError
 
 
@@ -28,11 +38,18 @@ class SafetyEnvelope:
         self.config = config
         self.box = config.box
         self.limits = config.limits
+        w = config.world_in_base
+        self.frames = CellFrames(w.x, w.y, w.z, w.yaw, config.yaw_offset, config.neutral_yaw)
 
     def check_point(self, x: float, y: float, z: float, what: str) -> None:
         if not all(math.isfinite(v) for v in (x, y, z)):
             raise SafetyLimitError(f"{what} ({x}, {y}, {z}) is not a finite point")
         self.box.check(x, y, z, what)
+        reach = math.dist(self.frames.point_to_base(x, y, z), (0.0, 0.0, 0.0))
+        if reach > UR5_REACH_M:
+            raise SafetyLimitError(f"{what} ({x:.4f}, {y:.4f}, {z:.4f}) m lies {reach:.3f} m "
+                                   f"from the robot's base, beyond the UR5's {UR5_REACH_M} m "
+                                   "reach")
 
     def move(self, motion: MoveTo) -> None:
         p = motion.pose
@@ -40,10 +57,19 @@ class SafetyEnvelope:
             raise SafetyLimitError(f"MoveTo yaw {p.yaw} is not a finite angle")
         self.check_point(p.x, p.y, p.z, "MoveTo target")
         _cap("MoveTo speed", motion.speed, self.limits.max_speed, "limits.max_speed", "m/s")
+        target = self.frames.to_base(Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw)))
+        tilt = tool_tilt_deg(target[3:6])
+        if not tilt <= TOOL_CONE_DEG:
+            raise SafetyLimitError(f"MoveTo yaw {p.yaw:g} rad gives a tool tilted {tilt:.1f} "
+                                   f"deg from straight down (at most {TOOL_CONE_DEG:g} deg)")
 
     def home(self, motion: Home) -> None:
         _cap("Home speed", motion.speed, self.limits.max_joint_speed, "limits.max_joint_speed",
              "rad/s")
+        q = self.config.home_joints
+        if not all(math.isfinite(a) and abs(a) <= JOINT_LIMIT_RAD for a in q):
+            raise SafetyLimitError(f"home_joints {list(q)} must be finite radians within the "
+                                   "UR5's +-2 pi joint range")
 
     def press(self, motion: PressUntil, start: Pose) -> float:
         """Check a press from start; return the lowest world z it may reach."""
