@@ -116,6 +116,50 @@ def _print_summary(result: object) -> None:
               f"ends (mm): {ends}")
 
 
+# 50 megapixels: five times a 4K frame. Decoding is refused above it, before any pixel is
+# decoded: a 1 MB PNG can claim 20000x20000 pixels (1.2 GB as RGB, and more to decode).
+MAX_IMAGE_PIXELS = 50_000_000
+MAX_IMAGE_BYTES = 256 << 20
+_PNG = b"\x89PNG\r\n\x1a\n"
+# JPEG start-of-frame markers (baseline, progressive, lossless, ...): not DHT, JPG or DAC.
+_JPEG_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
+
+
+def image_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from a PNG's IHDR or a JPEG's start-of-frame header; None when the
+    bytes are neither, or the header is cut short."""
+    import struct
+
+    if data.startswith(_PNG):
+        if len(data) < 24 or data[12:16] != b"IHDR":
+            return None
+        w, h = struct.unpack(">II", data[16:24])
+        return int(w), int(h)
+    if not data.startswith(b"\xff\xd8"):
+        return None
+    i = 2
+    while i + 4 <= len(data):
+        if data[i] != 0xFF:
+            return None
+        marker = data[i + 1]
+        if marker == 0xFF:  # fill byte
+            i += 1
+            continue
+        if marker == 0x01 or 0xD0 <= marker <= 0xD8:  # markers without a length
+            i += 2
+            continue
+        if marker == 0xD9 or marker == 0xDA:  # end of image, or scan data before any frame
+            return None
+        (length,) = struct.unpack(">H", data[i + 2:i + 4])
+        if marker in _JPEG_SOF:
+            if i + 9 > len(data) or length < 7:
+                return None
+            h, w = struct.unpack(">HH", data[i + 5:i + 9])
+            return int(w), int(h)
+        i += 2 + length
+    return None
+
+
 def _read_image(path: str):  # -> np.ndarray
     from pathlib import Path
 
@@ -127,9 +171,23 @@ def _read_image(path: str):  # -> np.ndarray
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"{p}: no such image file")
-    bgr = cv2.imdecode(np.frombuffer(p.read_bytes(), np.uint8), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise ConfigError(f"{path}: cannot read an image (missing, or not PNG/JPEG)")
+    if p.stat().st_size > MAX_IMAGE_BYTES:
+        raise ConfigError(f"{p}: {p.stat().st_size >> 20} MB is too large for an overhead "
+                          f"image (at most {MAX_IMAGE_BYTES >> 20} MB)")
+    data = p.read_bytes()
+    size = image_size(data)
+    if size is None:
+        raise ConfigError(f"{path}: not a PNG or JPEG image (or its header is cut short)")
+    w, h = size
+    if w == 0 or h == 0 or w * h > MAX_IMAGE_PIXELS:
+        raise ConfigError(f"{path}: its header claims {w}x{h} pixels; an overhead image has "
+                          f"1 to {MAX_IMAGE_PIXELS // 1_000_000} million")
+    try:
+        bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error:
+        bgr = None
+    if bgr is None or bgr.shape[:2] not in ((h, w), (w, h)):  # (w, h): EXIF-rotated
+        raise ConfigError(f"{path}: cannot decode the image (truncated or corrupt PNG/JPEG)")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
@@ -164,7 +222,7 @@ def _read_plan(path: str):  # -> InsertionPlan
     if not p.is_file():
         raise ConfigError(f"{p}: no such plan file")
     try:
-        return InsertionPlan.model_validate_json(p.read_text())
+        return InsertionPlan.model_validate_json(p.read_bytes())
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(x) for x in first["loc"])
@@ -184,9 +242,12 @@ def _read_segmentation(path: str):  # -> SegmentationParams
     if not p.is_file():
         raise ConfigError(f"{p}: no such segmentation file")
     try:
-        return SegmentationParams.model_validate(yaml.safe_load(p.read_text()) or {})
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({exc})") from None
+        return SegmentationParams.model_validate(
+            yaml.safe_load(p.read_text(encoding="utf-8")) or {})
+    except yaml.YAMLError:
+        raise ConfigError(f"{p}: not valid YAML") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a text file (thresholds are YAML)") from None
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(x) for x in first["loc"])
