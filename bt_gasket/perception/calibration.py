@@ -26,6 +26,10 @@ __all__ = ["fit_homography", "load_camera", "read_point_pairs", "save_camera"]
 # fit through it reports a small error for a wrong camera. Points 10 px off one line over a
 # 600 px spread give about 3e-3; 1 px off, 3e-4.
 MIN_SINGULAR_RATIO = 1e-3
+# The normalised DLT is blind to scale: four points 0.2 px apart form a perfect square for it,
+# yet any pixel noise swings the fit. The pixels must also spread this far across their
+# thinnest direction (the standard deviation along it).
+MIN_PIXEL_SPREAD = 2.0
 MAX_PIXELS = 1 << 30
 
 
@@ -71,6 +75,11 @@ def fit_homography(pixels: np.ndarray, points: np.ndarray,
     if np.linalg.matrix_rank(np.column_stack([px, np.ones(len(px))])) < 3:
         raise ConfigError("the calibration pixels all lie on one line; spread them over the "
                           "table")
+    thinnest = float(np.sqrt(max(np.linalg.eigvalsh(np.cov(px.T))[0], 0.0)))
+    if thinnest < MIN_PIXEL_SPREAD:
+        raise ConfigError(f"the points spread only {thinnest:.2f} px across their thinnest "
+                          f"direction (at least {MIN_PIXEL_SPREAD:g}); they lie on one line or "
+                          "in one spot: spread them over the table")
     ratio = dlt_singular_ratio(px, pt)
     if not ratio >= MIN_SINGULAR_RATIO:
         raise ConfigError(f"the points are too close to a line (or to one point) to fix a "
