@@ -119,7 +119,8 @@ def perceive(capsys: pytest.CaptureFixture, image: Path, camera: Path = CAMERA) 
     (IMAGE.read_bytes()[:3000], "cannot decode"),                     # truncated
     (b"\xff\xd8\xff\xc0\x00\x11\x08\xff\xff\xff\xff\x03", "claims 65535x65535 pixels"),
     (b"\xff\xd8\xff\xe0\x00\x10JFIF", "not a PNG or JPEG"),            # no frame header
-])
+], ids=["empty", "text", "2^31 px", "20000^2 px", "zero width", "no pixels", "truncated",
+        "huge jpeg", "jpeg without frame"])
 def test_a_hostile_image_is_refused_before_it_is_decoded(
         tmp_path: Path, capsys: pytest.CaptureFixture, content: bytes, message: str) -> None:
     image = tmp_path / "image.png"
