@@ -56,6 +56,7 @@ class ChannelDef:
     depth: float  # groove depth below the rim, m
     height: float  # rim height above the table, m
     body_width: float  # outer width of the channel body across the centreline, m
+    corner_radius: float = 0.0  # fillet of the groove's inner face at corners, m (0: sharp)
     corners: tuple[int, ...] = ()
     side_names: tuple[str, ...] = ()
     _cum: np.ndarray = field(init=False, repr=False, compare=False)

@@ -13,7 +13,7 @@ import math
 from bt_gasket.backends.mujoco.cameras import CameraSpec
 from bt_gasket.backends.mujoco.params import TwinParams
 from bt_gasket.backends.mujoco.rope import ROPE_NAME
-from bt_gasket.backends.mujoco.walls import channel_boxes
+from bt_gasket.backends.mujoco.walls import channel_mjcf
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 
 TABLE_RGBA = "0.16 0.50 0.20 1"
@@ -43,15 +43,7 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
     max_w = max(c.width for c in cameras)
     max_h = max(c.height for c in cameras)
 
-    # priority 1: the channel's own friction governs every pair it is in (rope and jaws
-    # sliding on the rim), instead of the larger of the two.
-    walls = []
-    for i, box in enumerate(channel_boxes(channel, pose)):
-        walls.append(
-            f'<geom name="channel_{box.kind}_{i}" type="box" pos="{_f(box.centre)}" '
-            f'size="{_f(box.half)}" quat="{_yaw_quat(box.yaw)}" material="channel" '
-            f'friction="{fr.channel} 0.005 0.0001" priority="1"/>'
-        )
+    wall_assets, walls = channel_mjcf(channel, pose, fr.channel)
 
     cams = []
     for c in cameras:
@@ -96,6 +88,7 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
     <material name="table" rgba="{TABLE_RGBA}" specular="0" shininess="0"/>
     <material name="channel" rgba="{CHANNEL_RGBA}" specular="0" shininess="0"/>
     <material name="gripper" rgba="{GRIPPER_RGBA}" specular="0.1"/>
+    {wall_assets}
   </asset>
   <default>
     <geom {contact} friction="0.5 0.005 0.0001"/>
@@ -108,7 +101,7 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
           friction="{fr.table} 0.005 0.0001"/>
     <geom name="backdrop" class="visual" type="box" pos="0 -0.65 0.15" size="0.8 0.005 0.15"
           rgba="{BACKDROP_RGBA}"/>
-    {chr(10).join("    " + w for w in walls)}
+    {walls}
     {chr(10).join("    " + c for c in cams)}
     <body name="hand_target" mocap="true" pos="0 -0.40 0.30"/>
     <body name="hand" pos="0 -0.40 0.30" gravcomp="1">
