@@ -24,6 +24,7 @@ from bt_gasket.backends.mujoco import motions
 from bt_gasket.backends.mujoco.cameras import Cameras, default_cameras
 from bt_gasket.backends.mujoco.gripper import Tool
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
+from bt_gasket.backends.mujoco.plasticity import bend_plasticity
 from bt_gasket.backends.mujoco.rope import RopeState
 from bt_gasket.backends.mujoco.scene import build_mjcf
 from bt_gasket.backends.mujoco.scenes import (
@@ -111,6 +112,7 @@ class MujocoBackend:
         self.data = mujoco.MjData(self.model)
         self.clock = SimClock(self.data)
         self.rope = RopeState(self.model)
+        self.plasticity = bend_plasticity(self.model, self.rope, rope.yield_curvature)
         # The twist hinges carry only a thin segment's polar inertia and can spin up to
         # thousands of rad/s at a sharp bend; a little armature (the braid's rotary inertia
         # and internal friction) calms them without touching the statics.
@@ -192,6 +194,8 @@ class MujocoBackend:
     def _step_physics(self) -> None:
         self._frozen = False
         mujoco.mj_step(self.model, self.data)
+        if self.plasticity is not None:
+            self.plasticity.step(self.data)
         self.stats["steps"] += 1
         self._check_health()
 

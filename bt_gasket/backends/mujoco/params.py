@@ -33,6 +33,9 @@ class RopeParams:
     young: float = 1.0e6
     poisson: float = 0.3
     damping: float = 0.01
+    # Bend hysteresis (plasticity.py): the rest curvature follows the current one wherever
+    # they differ by more than this, 1/m; 0 = purely elastic. See docs/twin.md for the value.
+    yield_curvature: float = 0.0
     # Low on purpose: MuJoCo takes the larger of the two frictions of a pair, so the table,
     # channel and pads set each pair's coefficient.
     friction: float = 0.1

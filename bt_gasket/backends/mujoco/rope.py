@@ -1,8 +1,10 @@
-"""The rope's vertices: where their joints live, how to lay the rope in a shape, and how
-to draw the paper's random "dropped" shapes.
+"""The rope: its flexcomp, where its vertices' joints live, how to lay it in a shape, and
+how to draw the paper's random "dropped" shapes.
 
-The flexcomp compiles a straight grid; each vertex is a body with three slide joints, so a
-shape is set as qpos = target - compiled position, which keeps the rest shape straight.
+The flexcomp is built `direct` (explicit points and edges), since the `grid` type refuses a
+spacing at or below the rope's diameter; it compiles straight along x, and each vertex is a
+body with three slide joints, so a shape is set as qpos = target - compiled position, which
+keeps the rest shape straight (plasticity.py moves the rest shape where the rope yields).
 """
 
 from __future__ import annotations
@@ -12,7 +14,31 @@ import math
 import mujoco
 import numpy as np
 
+from bt_gasket.backends.mujoco.params import TwinParams
+
 ROPE_NAME = "rope"
+
+
+def flexcomp_xml(params: TwinParams, z: float, rgba: str) -> str:
+    """The rope's <flexcomp>: straight along x, centred on (0, 0, z)."""
+    rope, sol = params.rope, params.solver
+    spacing = rope.length / (rope.vertices - 1)
+    points = " ".join(f"{(i - (rope.vertices - 1) / 2) * spacing:.7g} 0 0"
+                      for i in range(rope.vertices))
+    edges = " ".join(f"{i} {i + 1}" for i in range(rope.vertices - 1))
+    contact = f'solref="{_f(sol.solref)}" solimp="{_f(sol.solimp)}"'
+    return f"""<flexcomp name="{ROPE_NAME}" type="direct" dim="1" point="{points}"
+              element="{edges}" pos="0 0 {z}" radius="{rope.radius}" mass="{rope.mass}"
+              rgba="{rgba}">
+      <edge equality="true" solref="{_f(sol.solref)}"/>
+      <elasticity young="{rope.young}" poisson="{rope.poisson}" damping="{rope.damping}"/>
+      <contact condim="3" friction="{rope.friction} 0.005 0.0001" selfcollide="none"
+               {contact}/>
+    </flexcomp>"""
+
+
+def _f(values: tuple[float, ...]) -> str:
+    return " ".join(f"{v:.6g}" for v in values)
 
 
 class RopeState:
@@ -49,6 +75,10 @@ class RopeState:
         pts = np.asarray(points, dtype=float).reshape(self.count, 3)
         data.qpos[self._q] = (pts - self.rest).ravel()
         data.qvel[self._v] = 0.0
+
+    def set_positions_keep_velocity(self, data: mujoco.MjData, points: np.ndarray) -> None:
+        """Vertex positions from qpos against the current rest (a moved rest shape)."""
+        data.qpos[self._q] = (np.asarray(points, dtype=float) - self.rest).ravel()
 
     def max_speed(self, data: mujoco.MjData) -> float:
         return float(np.max(np.abs(data.qvel[self._v]))) if self.count else 0.0

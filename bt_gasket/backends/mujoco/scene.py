@@ -12,7 +12,7 @@ import math
 
 from bt_gasket.backends.mujoco.cameras import CameraSpec
 from bt_gasket.backends.mujoco.params import TwinParams
-from bt_gasket.backends.mujoco.rope import ROPE_NAME
+from bt_gasket.backends.mujoco.rope import ROPE_NAME, flexcomp_xml
 from bt_gasket.backends.mujoco.walls import channel_mjcf
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 
@@ -37,7 +37,6 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
     """The whole scene as an MJCF string."""
     sol = params.solver
     fr = params.friction
-    rope = params.rope
     g = params.gripper
     contact = f'solref="{_f(sol.solref)}" solimp="{_f(sol.solimp)}"'
     max_w = max(c.width for c in cameras)
@@ -53,7 +52,6 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
             f'fovy="{c.fovy_deg}"/>'
         )
 
-    spacing = rope.length / (rope.vertices - 1)
     px, py, pz = g.pad_half
     tip_h = g.tip_height
     tip_t = g.tip_half_thickness
@@ -114,14 +112,7 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
       <site name="tcp" pos="0 0 0" size="0.002"/>
 {jaws}
     </body>
-    <flexcomp name="{ROPE_NAME}" type="grid" dim="1" count="{rope.vertices} 1 1"
-              spacing="{spacing:.6f} 1 1" pos="0 0 {ROPE_START_Z}" radius="{rope.radius}"
-              mass="{rope.mass}" rgba="{ROPE_RGBA}">
-      <edge equality="true" solref="{_f(sol.solref)}"/>
-      <elasticity young="{rope.young}" poisson="{rope.poisson}" damping="{rope.damping}"/>
-      <contact condim="3" friction="{rope.friction} 0.005 0.0001" selfcollide="none"
-               {contact}/>
-    </flexcomp>
+    {flexcomp_xml(params, ROPE_START_Z, ROPE_RGBA)}
   </worldbody>
   <contact>
     <exclude body1="pad_left" body2="pad_right"/>
