@@ -9,12 +9,15 @@ keeps the rest shape straight (plasticity.py moves the rest shape where the rope
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
 import numpy as np
 
 from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.backends.mujoco.walls import groove_centreline
+from bt_gasket.geometry.channels import ChannelDef, Pose2D
 
 ROPE_NAME = "rope"
 
@@ -35,6 +38,27 @@ def flexcomp_xml(params: TwinParams, z: float, rgba: str) -> str:
       <contact condim="3" friction="{rope.friction} 0.005 0.0001" selfcollide="none"
                {contact}/>
     </flexcomp>"""
+
+
+def droop(params: TwinParams, overhang: float = 0.2) -> float:
+    """Sag (m) of the tip of a level-clamped overhang under its own weight (the droop test).
+
+    The overhang is rounded to whole segments; two clamped vertices set the slope at the edge.
+    """
+    rope = params.rope
+    spacing = rope.length / (rope.vertices - 1)
+    n = round(overhang / spacing) + 2
+    piece = dataclasses.replace(rope, vertices=n, mass=rope.mass * (n - 1) * spacing / rope.length,
+                                length=(n - 1) * spacing)
+    flex = flexcomp_xml(dataclasses.replace(params, rope=piece), 1.0, "1 1 1 1")
+    flex = flex.replace("</flexcomp>", '<pin id="0 1"/></flexcomp>')
+    flex = flex.replace('<contact condim="3"', '<contact contype="0" conaffinity="0" condim="3"')
+    xml = f"""<mujoco><option timestep="{params.solver.timestep}" integrator="discrete"/>
+      <worldbody>{flex}</worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=int(6.0 / model.opt.timestep))
+    return float(data.flexvert_xpos[1, 2] - data.flexvert_xpos[-1, 2])
 
 
 def _f(values: tuple[float, ...]) -> str:
@@ -82,6 +106,26 @@ class RopeState:
 
     def max_speed(self, data: mujoco.MjData) -> float:
         return float(np.max(np.abs(data.qvel[self._v]))) if self.count else 0.0
+
+
+def lay_along_groove(channel: ChannelDef, pose: Pose2D, n: int, length: float,
+                     start_s: float = 0.0) -> np.ndarray:
+    """Vertex xy (n,2) at equal spacing along the groove's own centreline (corners filleted,
+    walls.py), from arc-length fraction start_s; past an open channel's end it runs straight
+    on, and round a closed one it wraps."""
+    line = groove_centreline(channel, pose)
+    if channel.closed:
+        line = np.vstack([line, line[:1]])
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    d = start_s * cum[-1] + np.linspace(0.0, length, n)
+    if channel.closed:
+        d = np.mod(d, cum[-1])
+    xy = np.column_stack([np.interp(d, cum, line[:, 0]), np.interp(d, cum, line[:, 1])])
+    beyond = d > cum[-1]
+    if np.any(beyond):
+        t = (line[-1] - line[-2]) / np.linalg.norm(line[-1] - line[-2])
+        xy[beyond] = line[-1] + (d[beyond] - cum[-1])[:, None] * t
+    return xy
 
 
 def resample(points: np.ndarray, n: int) -> np.ndarray:

@@ -76,7 +76,8 @@ def sample_gasket(rng: np.random.Generator, channel: ChannelDef, pose: Pose2D,
             continue
         if channel_clearance(xy, channel, pose).min() < CHANNEL_CLEARANCE + radius:
             continue
-        if self_clearance(xy, skip=3) < 3 * radius:
+        skip = max(3, math.ceil(3 * radius * (n - 1) / length) + 1)  # 3 r apart along it
+        if self_clearance(xy, skip=skip) < 3 * radius:
             continue
         return xy
     raise ConfigError(

@@ -1,0 +1,69 @@
+"""The fine rope: fine enough to follow the groove's tightest bend, as stiff as the droop-
+calibrated 41-vertex rope, and seated without being jammed."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.backends.mujoco.calibration import droop as grid_droop
+from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
+from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
+from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
+
+pytestmark = pytest.mark.twin
+
+FINE = {"rope.vertices": 121, "rope.young": 1.07e6}
+
+
+def test_the_fine_rope_follows_the_tightest_bend_of_every_channel() -> None:
+    rope = with_overrides(TwinParams(), FINE).rope
+    spacing = rope.length / (rope.vertices - 1)
+    assert spacing <= 0.006
+    # The rope's axis hugging a sharp island corner bends at the half-groove radius; its
+    # chords fall inside the bend by l^2 / (8 rho): 0.62 mm here, 5.6 mm at 41 vertices.
+    rho = min(channel_def(k).corner_radius + channel_def(k).inner_width / 2
+              for k in CHANNEL_KINDS if channel_def(k).closed)
+    assert spacing**2 / (8 * rho) <= 0.001
+    # and the flexcomp accepts a spacing below the rope's diameter
+    twin = MujocoBackend("trapezoid", seed=0, settle=False, overrides=FINE)
+    vertices = twin.truth().vertices
+    assert len(vertices) == 121
+    assert np.linalg.norm(np.diff(vertices, axis=0), axis=1) == pytest.approx(spacing, rel=1e-3)
+    twin.close()
+
+
+def test_the_fine_rope_droops_as_todays_rope() -> None:
+    today = grid_droop(TwinParams())  # 41 vertices, grid flexcomp: 12.09 cm over 20 cm
+    fine = with_overrides(TwinParams(), FINE)
+    assert droop(fine) == pytest.approx(today, rel=0.05)
+
+
+@pytest.mark.xfail(strict=True, reason="open: the 0.15 mm interference fit still squeezes a "
+                   "seated 121-vertex rope with about 190 N summed over the walls")
+def test_a_seated_rope_at_rest_is_not_jammed() -> None:
+    ch = channel_def("trapezoid")
+    pose = Pose2D(0.0, 0.05, 0.2)
+    params = with_overrides(TwinParams(), FINE)
+    xy = lay_along_groove(ch, pose, 121, params.rope.length, start_s=0.1)
+    twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
+                         gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,
+                         settle=False, freeze=False)
+    twin.advance(1.0)
+    m, d = twin.model, twin.data
+    walls = {g for g in range(m.ngeom) if m.geom(g).name.startswith("channel_")
+             and "floor" not in m.geom(g).name}
+    force = np.zeros(6)
+    total = 0.0
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if (c.flex[0] == twin.rope.flex_id and c.geom[1] in walls) or (
+                c.flex[1] == twin.rope.flex_id and c.geom[0] in walls):
+            mujoco.mj_contactForce(m, d, i, force)
+            total += abs(force[0])
+    weight = params.rope.mass * 9.81
+    assert float(twin.summary()["insertion"]) > 0.9  # it is seated
+    assert total < 10 * weight, f"walls push on the seated rope with {total:.1f} N"
+    twin.close()
