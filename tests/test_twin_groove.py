@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -18,6 +18,9 @@ from bt_gasket.backends.mujoco.params import TwinParams
 from bt_gasket.backends.mujoco.scene import build_mjcf
 from bt_gasket.backends.mujoco.walls import groove_centreline
 from bt_gasket.geometry.channels import ChannelDef, Pose2D, channel_def
+
+if TYPE_CHECKING:
+    import mujoco
 
 pytestmark = pytest.mark.twin
 
@@ -29,6 +32,8 @@ FAN = np.radians(np.arange(-15.0, 15.01, 0.25))
 
 
 def _scene(channel: ChannelDef) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    import mujoco  # after bt_gasket, which sets MUJOCO_GL=egl
+
     xml = build_mjcf(channel, POSE, TwinParams(), default_cameras(64, 48))
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
@@ -53,6 +58,8 @@ def _walk(channel: ChannelDef, step: float = 1e-3) -> tuple[np.ndarray, np.ndarr
 
 def _wall_distance(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray,
                    normal: np.ndarray, z: float) -> float:
+    import mujoco  # after bt_gasket, which sets MUJOCO_GL=egl
+
     c, s = np.cos(FAN), np.sin(FAN)
     dirs = np.column_stack([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1],
                             np.zeros_like(FAN)])
@@ -65,6 +72,8 @@ def _wall_distance(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray
 
 
 def _measure(channel: ChannelDef) -> dict[str, np.ndarray]:
+    import mujoco  # after bt_gasket, which sets MUJOCO_GL=egl
+
     model, data = _scene(channel)
     points, normals = _walk(channel)
     half = {1: [], -1: []}

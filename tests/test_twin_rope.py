@@ -3,7 +3,6 @@ calibrated 41-vertex rope, and seated without being jammed."""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -30,9 +29,9 @@ def test_the_fine_rope_follows_the_tightest_bend_of_every_channel() -> None:
     # and the flexcomp accepts a spacing below the rope's diameter
     twin = MujocoBackend("trapezoid", seed=0, settle=False, overrides=FINE)
     vertices = twin.truth().vertices
+    twin.close()
     assert len(vertices) == 121
     assert np.linalg.norm(np.diff(vertices, axis=0), axis=1) == pytest.approx(spacing, rel=1e-3)
-    twin.close()
 
 
 def test_the_fine_rope_droops_as_todays_rope() -> None:
@@ -52,6 +51,8 @@ def test_a_seated_rope_at_rest_is_not_jammed() -> None:
                          gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,
                          settle=False, freeze=False)
     twin.advance(1.0)
+    import mujoco  # after bt_gasket, which sets MUJOCO_GL=egl
+
     m, d = twin.model, twin.data
     walls = {g for g in range(m.ngeom) if m.geom(g).name.startswith("channel_")
              and "floor" not in m.geom(g).name}
@@ -63,7 +64,8 @@ def test_a_seated_rope_at_rest_is_not_jammed() -> None:
                 c.flex[1] == twin.rope.flex_id and c.geom[0] in walls):
             mujoco.mj_contactForce(m, d, i, force)
             total += abs(force[0])
-    weight = params.rope.mass * 9.81
-    assert float(twin.summary()["insertion"]) > 0.9  # it is seated
-    assert total < 10 * weight, f"walls push on the seated rope with {total:.1f} N"
+    insertion = float(twin.summary()["insertion"])
     twin.close()
+    weight = params.rope.mass * 9.81
+    assert insertion > 0.9  # it is seated
+    assert total < 10 * weight, f"walls push on the seated rope with {total:.1f} N"
