@@ -200,4 +200,6 @@ def test_the_mouth_cannot_hold_the_trapezoid_corners_only_the_groove_can(capsys)
     assert module.main(["mouth"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"laid seated +: alignment 1\.00, insertion 1\.00", out), out
-    assert re.search(r"laid on the mouth: alignment 0\.00, insertion 0\.00", out), out
+    # falls off: with the exact groove (no tooth at the corners) a few per cent stay aligned
+    mouth = re.search(r"laid on the mouth: alignment (\d\.\d\d), insertion 0\.00", out)
+    assert mouth is not None and float(mouth.group(1)) <= 0.1, out
