@@ -54,12 +54,28 @@ def resample(points: np.ndarray, n: int | None = None, *, spacing: float | None 
         raise ValueError("resample needs n or spacing")
     end = cum[-1] if length is None else length
     d = np.linspace(0.0, end, n, endpoint=not closed)
+    return _at(pts, cum, d)
+
+
+def at_distances(points: np.ndarray, d: np.ndarray, *, closed: bool = False) -> np.ndarray:
+    """The points at arc distances d along an (N,D) polyline: round a closed one they wrap;
+    past an open one's end they continue along its last segment's direction."""
+    pts = np.asarray(points, dtype=float)
+    if closed:
+        pts = np.vstack([pts, pts[:1]])
+    cum = cumulative_length(pts)
+    d = np.asarray(d, dtype=float)
+    if closed:
+        d = np.mod(d, cum[-1])
+    return _at(pts, cum, d)
+
+
+def _at(pts: np.ndarray, cum: np.ndarray, d: np.ndarray) -> np.ndarray:
     out = np.column_stack([np.interp(d, cum, pts[:, k]) for k in range(pts.shape[1])])
-    if length is not None:
-        beyond = d > cum[-1]
-        if np.any(beyond):
-            t = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
-            out[beyond] = pts[-1] + (d[beyond] - cum[-1])[:, None] * t
+    beyond = d > cum[-1]
+    if np.any(beyond):
+        t = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
+        out[beyond] = pts[-1] + (d[beyond] - cum[-1])[:, None] * t
     return out
 
 

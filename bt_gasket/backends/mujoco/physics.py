@@ -21,6 +21,7 @@ from bt_gasket.backends.base import Frame, Pose, Workspace
 from bt_gasket.backends.mujoco.cameras import Cameras, CameraSpec
 from bt_gasket.backends.mujoco.gripper import Tool
 from bt_gasket.backends.mujoco.params import TwinParams, twin_tool
+from bt_gasket.backends.mujoco.plasticity import bend_plasticity
 from bt_gasket.backends.mujoco.rope import RopeState
 from bt_gasket.errors import SimulationDivergedError
 from bt_gasket.geometry.channels import ChannelDef
@@ -60,6 +61,7 @@ class TwinPhysics:
         self.data = mujoco.MjData(self.model)
         self.clock = SimClock(self.data)
         self.rope = RopeState(self.model)
+        self.plasticity = bend_plasticity(self.model, self.rope, params.rope.yield_curvature)
         # The twist hinges carry only a thin segment's polar inertia and can spin up to
         # thousands of rad/s at a sharp bend; a little armature (the braid's rotary inertia
         # and internal friction) calms them without touching the statics.
@@ -133,6 +135,8 @@ class TwinPhysics:
     def _step_physics(self) -> None:
         self.frozen = False
         mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
+        if self.plasticity is not None:
+            self.plasticity.step(self.data)
         self.stats["steps"] += 1
         self._check_health()
 

@@ -1,20 +1,73 @@
-"""The rope's vertices: where their joints live, how to lay the rope in a shape, and how
-to draw the paper's random "dropped" shapes.
+"""The rope: its flexcomp, where its vertices' joints live, how to lay it in a shape, and
+how to draw the paper's random "dropped" shapes.
 
-The flexcomp compiles a straight grid; each vertex is a body with three slide joints, so a
-shape is set as qpos = target - compiled position, which keeps the rest shape straight.
+The flexcomp is built `direct` (explicit points and edges), since the `grid` type refuses a
+spacing at or below the rope's diameter; it compiles straight along x, and each vertex is a
+body with three slide joints, so a shape is set as qpos = target - compiled position, which
+keeps the rest shape straight (plasticity.py moves the rest shape where the rope yields).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
 import numpy as np
 
-from bt_gasket.geometry.paths import resample  # noqa: F401  (defined here before)
+from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.backends.mujoco.walls import groove_centreline
+from bt_gasket.geometry.channels import ChannelDef, Pose2D
+from bt_gasket.geometry.paths import (
+    at_distances,
+    cumulative_length,
+    resample,  # noqa: F401  (defined here before)
+)
 
 ROPE_NAME = "rope"
+
+
+def flexcomp_xml(params: TwinParams, z: float, rgba: str) -> str:
+    """The rope's <flexcomp>: straight along x, centred on (0, 0, z)."""
+    rope, sol = params.rope, params.solver
+    spacing = rope.length / (rope.vertices - 1)
+    points = " ".join(f"{(i - (rope.vertices - 1) / 2) * spacing:.7g} 0 0"
+                      for i in range(rope.vertices))
+    edges = " ".join(f"{i} {i + 1}" for i in range(rope.vertices - 1))
+    contact = f'solref="{_f(sol.solref)}" solimp="{_f(sol.solimp)}"'
+    return f"""<flexcomp name="{ROPE_NAME}" type="direct" dim="1" point="{points}"
+              element="{edges}" pos="0 0 {z}" radius="{rope.radius}" mass="{rope.mass}"
+              rgba="{rgba}">
+      <edge equality="true" solref="{_f(sol.solref)}"/>
+      <elasticity young="{rope.young}" poisson="{rope.poisson}" damping="{rope.damping}"/>
+      <contact condim="3" friction="{rope.friction} 0.005 0.0001" selfcollide="none"
+               {contact}/>
+    </flexcomp>"""
+
+
+def droop(params: TwinParams, overhang: float = 0.2) -> float:
+    """Sag (m) of the tip of a level-clamped overhang under its own weight (the droop test).
+
+    The overhang is rounded to whole segments; two clamped vertices set the slope at the edge.
+    """
+    rope = params.rope
+    spacing = rope.length / (rope.vertices - 1)
+    n = round(overhang / spacing) + 2
+    piece = dataclasses.replace(rope, vertices=n, mass=rope.mass * (n - 1) * spacing / rope.length,
+                                length=(n - 1) * spacing)
+    flex = flexcomp_xml(dataclasses.replace(params, rope=piece), 1.0, "1 1 1 1")
+    flex = flex.replace("</flexcomp>", '<pin id="0 1"/></flexcomp>')
+    flex = flex.replace('<contact condim="3"', '<contact contype="0" conaffinity="0" condim="3"')
+    xml = f"""<mujoco><option timestep="{params.solver.timestep}" integrator="discrete"/>
+      <worldbody>{flex}</worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=int(6.0 / model.opt.timestep))
+    return float(data.flexvert_xpos[1, 2] - data.flexvert_xpos[-1, 2])
+
+
+def _f(values: tuple[float, ...]) -> str:
+    return " ".join(f"{v:.6g}" for v in values)
 
 
 class RopeState:
@@ -52,8 +105,23 @@ class RopeState:
         data.qpos[self._q] = (pts - self.rest).ravel()
         data.qvel[self._v] = 0.0
 
+    def set_positions_keep_velocity(self, data: mujoco.MjData, points: np.ndarray) -> None:
+        """Vertex positions from qpos against the current rest (a moved rest shape)."""
+        data.qpos[self._q] = (np.asarray(points, dtype=float) - self.rest).ravel()
+
     def max_speed(self, data: mujoco.MjData) -> float:
         return float(np.max(np.abs(data.qvel[self._v]))) if self.count else 0.0
+
+
+def lay_along_groove(channel: ChannelDef, pose: Pose2D, n: int, length: float,
+                     start_s: float = 0.0) -> np.ndarray:
+    """Vertex xy (n,2) at equal spacing along the groove's own centreline (corners filleted,
+    walls.py), from arc-length fraction start_s; past an open channel's end it runs straight
+    on, and round a closed one it wraps."""
+    line = groove_centreline(channel, pose)
+    total = cumulative_length(np.vstack([line, line[:1]]) if channel.closed else line)[-1]
+    return at_distances(line, start_s * total + np.linspace(0.0, length, n),
+                        closed=channel.closed)
 
 
 def smooth_curve(rng: np.random.Generator, length: float, n: int,
