@@ -24,6 +24,7 @@ from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
 from bt_gasket import events
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.events import RunResult
 from bt_gasket.tree.nodes import Counted
 
@@ -268,10 +269,7 @@ def _reason(root: Behaviour) -> str:
 
 
 def _summary(backend: Any) -> dict[str, Any]:
-    summary = getattr(backend, "summary", None)
-    if summary is None:
-        return {}
     try:
-        return dict(summary())
+        return dict(judge(backend))
     except Exception as exc:
         return {"summary_error": f"{type(exc).__name__}: {exc}"}

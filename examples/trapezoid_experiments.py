@@ -22,6 +22,7 @@ from bt_gasket.backends.base import Grasp, MoveTo, Pose, PressUntil, Release
 from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.sampling import along_channel
 from bt_gasket.bench.scripted import across, run_motion
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import Pose2D, channel_def
 
 LONG_MIDDLE = 5 / 26.5  # perimeter fraction of the long side's middle (10 in of 26.5 in)
@@ -37,7 +38,7 @@ def mouth() -> None:
                            freeze=False) as twin:
             settled = twin.settle_time
             twin.advance(3.0)
-            s = twin.summary()
+            s = judge(twin)
             print(f"laid {name:12s}: alignment {s['alignment']:.2f}, "
                   f"insertion {s['insertion']:.2f} (settled in {settled:.1f} s, then 3 s)")
 

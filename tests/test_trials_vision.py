@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.evaluation.vision import score_frames
 from bt_gasket.geometry import Pose2D, channel_def
 from bt_gasket.geometry.camera import CameraModel, Frame
@@ -127,7 +128,7 @@ def test_vision_scores_agree_with_the_twins_ground_truth(kind: str, seated: bool
     z = ch.floor_z + rope.radius if seated else ch.height + rope.radius  # in, or on the mouth
     xy = along_channel(ch, pose, rope.vertices, rope.length)
     with MujocoBackend(kind, 0, channel_pose=pose, gasket_xy=xy, gasket_z=z) as twin:
-        truth = twin.summary()
+        truth = judge(twin)
         score = score_frames(twin.capture("overhead"), twin.capture("front"), kind, estimate)
     assert truth["insertion"] == (1.0 if seated else 0.0)
     assert score.alignment == pytest.approx(truth["alignment"], abs=0.1)

@@ -23,6 +23,7 @@ from bt_gasket.bench.scripted import (
 )
 from bt_gasket.errors import SafetyLimitError, SimulationDivergedError
 from bt_gasket.evaluation import truth as metrics
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import Pose2D, straight
 
 pytestmark = pytest.mark.twin
@@ -44,11 +45,11 @@ def on_mouth() -> dict:
                          gasket_z=ch.height + 0.0085)
     out: dict = {"twin": twin, "channel": ch, "length0": rope_length(twin.truth().vertices)}
     twin.advance(2.0)
-    out["left_alone"] = twin.summary()
+    out["left_alone"] = judge(twin)
     out["press"] = press_at(twin, ch, POSE, PRESS_S, force_n=40.0)
     out["after_press"] = twin.truth().vertices
     out["slide"] = slide_along(twin, ch, POSE, PRESS_S, 0.7, force_n=20.0)
-    out["after_slide"] = twin.summary()
+    out["after_slide"] = judge(twin)
     out["length1"] = rope_length(twin.truth().vertices)
     yield out
     twin.close()

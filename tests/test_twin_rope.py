@@ -10,6 +10,7 @@ from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.calibration import droop as grid_droop
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
 
 pytestmark = pytest.mark.twin
@@ -64,7 +65,7 @@ def test_a_seated_rope_at_rest_is_not_jammed() -> None:
                 c.flex[1] == twin.rope.flex_id and c.geom[0] in walls):
             mujoco.mj_contactForce(m, d, i, force)
             total += abs(force[0])
-    insertion = float(twin.summary()["insertion"])
+    insertion = float(judge(twin)["insertion"])
     twin.close()
     weight = params.rope.mass * 9.81
     assert insertion > 0.9  # it is seated

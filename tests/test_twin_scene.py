@@ -14,6 +14,7 @@ from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.sampling import CHANNEL_CLEARANCE, channel_clearance
 from bt_gasket.bench.scripted import run_motion
 from bt_gasket.errors import ConfigError
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D
 from bt_gasket.geometry.workspace import REACHABLE
 
@@ -40,7 +41,7 @@ def test_random_scenes_follow_the_papers_protocol(scenes: dict) -> None:
         # dropped clear of the channel and settled flat on the table
         assert channel_clearance(xy, truth.channel, truth.pose).min() > CHANNEL_CLEARANCE * 0.5
         assert np.all(np.abs(truth.vertices[:, 2] - truth.rope_radius) < 0.002)
-        assert twin.summary()["alignment"] == 0.0
+        assert judge(twin)["alignment"] == 0.0
     poses = {(round(t.truth().pose.x, 6), round(t.truth().pose.yaw, 6)) for t in scenes.values()}
     assert len(poses) >= 3  # seeds give different poses
 

@@ -24,6 +24,7 @@ from py_trees.common import Status
 from bt_gasket.backends.base import Backend, Motion
 from bt_gasket.backends.ur5.stream import read_stream, recorded_motions
 from bt_gasket.errors import BtGasketError
+from bt_gasket.evaluation.truth import judge
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         backend = twin_options.create(args)
         try:
             steps = preview(motions, backend, period=args.period)
-            summary: dict[str, Any] = dict(backend.summary())
+            summary: dict[str, Any] = dict(judge(backend))
         finally:
             backend.close()
     except BtGasketError as exc:

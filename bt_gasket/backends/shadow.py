@@ -18,6 +18,7 @@ from py_trees.common import Status
 
 from bt_gasket.backends.base import Backend, Frame, Motion, MotionHandle, Pose, ToolSpec
 from bt_gasket.backends.ur5.backend import UR5Backend
+from bt_gasket.evaluation.truth import judge
 
 
 class ShadowHandle:
@@ -81,7 +82,7 @@ class TwinShadowBackend:
         return self.twin.tcp_force()
 
     def summary(self) -> dict[str, object]:
-        return {**self.robot.summary(), "twin": dict(self.twin.summary())}
+        return {**self.robot.summary(), "twin": judge(self.twin)}
 
     def close(self) -> None:
         try:

@@ -38,6 +38,7 @@ from bt_gasket.bench.scripted import (
 )
 from bt_gasket.errors import SafetyLimitError, SimulationDivergedError
 from bt_gasket.evaluation import truth as metrics
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import Pose2D, straight
 from bt_gasket.geometry.paths import resample
 from bt_gasket.planning.orders import STRATEGIES, open_order
@@ -83,7 +84,7 @@ def channel_tests(params: TwinParams) -> dict[str, float]:
                          gasket_z=ch.height + params.rope.radius + 0.002, params=params)
     out: dict[str, float] = {}
     twin.advance(2.0)
-    out["mouth_insertion"] = float(twin.summary()["insertion"])
+    out["mouth_insertion"] = float(judge(twin)["insertion"])
     out["mouth_axis_above_rim_mm"] = 1000 * (float(np.median(twin.truth().vertices[:, 2]))
                                              - ch.height)
     p = ch.point_at(0.5, pose)
@@ -101,7 +102,7 @@ def channel_tests(params: TwinParams) -> dict[str, float]:
     slide = run_motion(twin, Slide.along(path, 20.0, 0.05), limit=60.0)
     out["slide_force_n"] = slide.info.get("mean_force", math.nan)
     out["slide_std_n"] = slide.info.get("force_std", math.nan)
-    out["slide_insertion"] = float(twin.summary()["insertion"])
+    out["slide_insertion"] = float(judge(twin)["insertion"])
     twin.close()
     return out
 
@@ -165,7 +166,7 @@ def strategy_trial(strategy: str, seed: int, overrides: dict[str, float] | None 
         slide_along(twin, ch, pose, s0, s1)
     home(twin)
     out = {"strategy": strategy, "seed": seed, "misses": misses, "sim_s": twin.clock.now()}
-    out.update(twin.summary())
+    out.update(judge(twin))
     twin.close()
     return out
 

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from bt_gasket.evaluation.truth import judge
+
 GOALS = {"contact_rtf": 5.0, "transit_rtf": 20.0, "sequence_rtf": 6.0, "frame_ms": 20.0}
 
 
@@ -90,7 +92,7 @@ def _press_and_slide(quick: bool) -> dict[str, Any]:
         "press_force_n": round(results["press"].info.get("peak_force", 0.0), 1),
         "slide_force_n": round(results["slide"].info.get("mean_force", 0.0), 2),
         "slide_force_std_n": round(results["slide"].info.get("force_std", 0.0), 2),
-        "insertion": round(float(twin.summary()["insertion"]), 3),
+        "insertion": round(float(judge(twin)["insertion"]), 3),
     }
     twin.close()
     return out
@@ -128,7 +130,7 @@ def _sequence(seed: int, quick: bool) -> dict[str, Any]:
         home(twin)
 
     out = _timed(go, twin)
-    out.update({k: v for k, v in twin.summary().items() if not k.endswith("_bin")})
+    out.update({k: v for k, v in judge(twin).items() if not k.endswith("_bin")})
     out["frozen_share"] = round(twin.stats["frozen_steps"]
                                 / max(twin.stats["frozen_steps"] + twin.stats["steps"], 1), 3)
     twin.close()

@@ -74,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def print_result(result: RunResult) -> None:
-    """The outcome line, every item of backend.summary(), and the counters."""
+    """The outcome line, the backend's summary with its scored outcome, and the counters."""
     rate = result.backend_time / result.wall_time if result.wall_time > 0 else float("inf")
     print(f"{result.status}: {result.ticks} ticks, {result.backend_time:.2f} s backend time, "
           f"{result.wall_time:.2f} s wall (x{rate:.1f} real time)")

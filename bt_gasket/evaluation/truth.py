@@ -162,5 +162,17 @@ class Truth(Protocol):
 
 
 def score(truth: Truth) -> Outcome:
-    """The Outcome of a true state, as the twin's `summary()` reports it."""
+    """The Outcome of a true state (the paper's measures from ground truth)."""
     return outcome(truth.vertices, truth.channel, truth.pose, truth.rope_radius)
+
+
+def judge(backend: object) -> dict[str, object]:
+    """What a run reports of a backend: its own summary() and, where it knows the true state
+    (the twin's optional truth()), the outcome scored from it. Backends never score
+    themselves, so every caller (run, trials, benches) scores the same way here."""
+    summary = getattr(backend, "summary", None)
+    out: dict[str, object] = dict(summary()) if callable(summary) else {}
+    truth = getattr(backend, "truth", None)
+    if callable(truth):
+        out.update(score(truth()).as_dict())
+    return out

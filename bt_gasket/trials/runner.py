@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from bt_gasket.evaluation.truth import judge
 from bt_gasket.trials.records import VisionScore, bin_label, json_safe
 from bt_gasket.trials.tasks import TrialTask
 
@@ -128,7 +129,7 @@ def _measure_into(record: dict[str, Any], backend: Any) -> None:
     Only shares in [0, 1] are taken; the bins come from the records' one binning function.
     """
     try:
-        summary = dict(backend.summary())
+        summary = dict(judge(backend))
     except Exception as exc:
         record["summary_error"] = f"{type(exc).__name__}: {exc}"
         return

@@ -31,7 +31,6 @@ from bt_gasket.backends.mujoco.physics import (  # noqa: F401  (names kept impor
 )
 from bt_gasket.backends.mujoco.sampling import sample_channel_pose, sample_gasket
 from bt_gasket.errors import ConfigError, SimulationDivergedError
-from bt_gasket.evaluation import truth as metrics
 from bt_gasket.geometry.channels import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def
 from bt_gasket.geometry.workspace import HOME, REACHABLE, WORKSPACE
 
@@ -210,8 +209,9 @@ class MujocoBackend:
                      self.physics.params.rope.radius)
 
     def summary(self) -> dict[str, object]:
-        t = self.truth()
-        return dict(metrics.outcome(t.vertices, t.channel, t.pose, t.rope_radius).as_dict())
+        """The twin's own facts of a run; the outcome is scored from truth() by
+        bt_gasket.evaluation.truth.judge (a backend does not score itself)."""
+        return {}
 
     def close(self) -> None:
         if self._recorder is not None:
