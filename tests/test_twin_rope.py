@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.calibration import droop as grid_droop
+from bt_gasket.bench.rope_calibration import droop as grid_droop
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
 from bt_gasket.evaluation.truth import judge
