@@ -3,10 +3,17 @@
 PyYAML's compose API keeps a mark on every node; we turn the node graph into dict and list
 subclasses carrying those marks, so every later error can name FILE:LINE:COL. Duplicate keys,
 which PyYAML silently accepts, are errors here.
+
+A tree file is untrusted input: only regular files are read (a FIFO or a device would block or
+never end), and the number of values after alias expansion is capped while converting, since
+each level of nested aliases multiplies the work ("billion laughs": ten levels of ten aliases
+are 10^10 values from a few hundred bytes).
 """
 
 from __future__ import annotations
 
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,8 +21,13 @@ from typing import Any
 import yaml
 
 from bt_gasket.errors import TreeError
+from bt_gasket.printable import printable
+from bt_gasket.tree.hints import short
 
 MAX_DEPTH = 200
+MAX_VALUES = 100_000  # values after alias expansion: 5 a node over MAX_NODES; shipped: < 400
+MAX_BYTES = 4 * 1024 * 1024
+MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 @dataclass(frozen=True)
@@ -27,8 +39,9 @@ class Mark:
     col: int
 
     def error(self, message: str) -> TreeError:
-        """A TreeError here; the message is kept to one line whatever it quotes."""
-        return TreeError(" ".join(message.splitlines()), self.file, self.line, self.col)
+        """A TreeError here: one line, control characters escaped, whatever it quotes."""
+        return TreeError(printable(" ".join(message.splitlines())), printable(self.file),
+                         self.line, self.col)
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.col}"
@@ -71,27 +84,49 @@ def new_list(mark: Mark) -> YList:
 
 
 def read_text(path: Path, mark: Mark | None = None) -> str:
-    """The file's text, or a TreeError at mark (or at the file itself)."""
+    """The text of a regular file, or a TreeError at mark (or at the file itself)."""
     where = mark or Mark(str(path), 1, 1)
     try:
-        return path.read_text(encoding="utf-8")
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; we refuse it just after
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise where.error(f"no such tree file: {path}") from None
     except IsADirectoryError:
         raise where.error(f"{path} is a directory, not a tree file") from None
-    except UnicodeDecodeError as exc:
-        raise where.error(f"{path} is not UTF-8 text ({exc.reason})") from None
     except OSError as exc:
         raise where.error(f"cannot read {path}: {exc.strerror}") from None
+    except ValueError:  # a NUL in the name
+        raise where.error(f"{path!r} is not a valid file name") from None
+    with os.fdopen(fd, "rb") as file:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise where.error(f"{path} is a directory, not a tree file")
+        if not stat.S_ISREG(info.st_mode):
+            raise where.error(f"{path} is not a regular file (a pipe or a device?); tree "
+                              "files are plain files")
+        if info.st_size > MAX_BYTES:
+            raise where.error(f"{path} is {info.st_size} bytes; tree files are at most "
+                              f"{MAX_BYTES} bytes")
+        try:
+            data = file.read(MAX_BYTES + 1)
+        except OSError as exc:
+            raise where.error(f"cannot read {path}: {exc.strerror}") from None
+    if len(data) > MAX_BYTES:
+        raise where.error(f"{path} is over {MAX_BYTES} bytes; tree files are smaller")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise where.error(f"{path} is not UTF-8 text ({exc.reason})") from None
 
 
 def parse_yaml(text: str, file: str) -> tuple[Any, Mark]:
     """Parse one YAML document into marked values; (value, mark of the document)."""
-    loader = yaml.SafeLoader(text)
+    loader: _Loader | None = None
     try:
+        loader = _Loader(text, file)  # its reader rejects NUL and control characters here
         node = loader.get_single_node()
         if node is None:
-            raise TreeError("the file is empty; a tree file needs at least `root:`", file, 1, 1)
+            raise Mark(file, 1, 1).error("the file is empty; a tree file needs at least `root:`")
         return _Converter(loader, file).convert(node, 0), _mark(node.start_mark, file)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
@@ -101,14 +136,17 @@ def parse_yaml(text: str, file: str) -> tuple[Any, Mark]:
         raise where.error(f"invalid YAML: {problem}{context}") from None
     except yaml.reader.ReaderError as exc:
         line, col = _line_col(text, exc.position)
-        raise TreeError(f"invalid YAML: {exc.reason} character {exc.character!r}",
-                        file, line, col) from None
+        char = exc.character if isinstance(exc.character, int) else ord(exc.character[:1] or "?")
+        raise Mark(file, line, col).error(
+            f"invalid YAML: {exc.reason}: U+{char:04X} (control characters and NUL cannot "
+            "appear in a tree file)") from None
     except yaml.YAMLError as exc:
-        raise TreeError(f"invalid YAML: {exc}".splitlines()[0], file, 1, 1) from None
+        raise Mark(file, 1, 1).error(f"invalid YAML: {exc}".splitlines()[0]) from None
     except RecursionError:
-        raise TreeError("invalid YAML: nested too deeply", file, 1, 1) from None
+        raise Mark(file, 1, 1).error("invalid YAML: nested too deeply") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _clamp(mark: Mark, text: str) -> Mark:
@@ -128,26 +166,87 @@ def _mark(mark: Any, file: str) -> Mark:
     return Mark(file, mark.line + 1, mark.column + 1)
 
 
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that remembers where each alias was used and caps merge-key expansion."""
+
+    def __init__(self, text: str, file: str) -> None:
+        self.file = file
+        self.alias_marks: dict[tuple[int, Any], Any] = {}
+        self.merged = 0
+        super().__init__(text)
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        event = self.peek_event() if self.check_event(yaml.AliasEvent) else None
+        node = super().compose_node(parent, index)
+        if event is not None:
+            self.alias_marks[_slot(parent, index)] = event.start_mark
+        return node
+
+    def flatten_mapping(self, node: Any) -> None:
+        merging = any(key.tag == MERGE_TAG for key, _ in node.value)
+        super().flatten_mapping(node)
+        if merging:  # `<<: [*a, *a]` copies a's pairs: the other way aliases multiply
+            self.merged += len(node.value)
+            if self.merged > MAX_VALUES:
+                raise _mark(node.start_mark, self.file).error(_too_many())
+
+
+def _slot(parent: Any, index: Any) -> tuple[int, Any]:
+    """Where a child sits: (its parent, its index or its key node)."""
+    return id(parent), index if isinstance(index, int) or index is None else id(index)
+
+
+def _too_many() -> str:
+    return (f"the YAML expands to more than {MAX_VALUES} values (aliases `*name` repeat what "
+            "they refer to, nested aliases multiply); write the tree out or use subtrees")
+
+
 class _Converter:
-    def __init__(self, loader: yaml.SafeLoader, file: str) -> None:
+    def __init__(self, loader: _Loader, file: str) -> None:
         self.loader = loader
         self.file = file
         self.active: set[int] = set()
+        self.count = 0
+        self.aliases: list[Mark] = []  # the alias uses being expanded, outermost first
+
+    def child(self, parent: yaml.Node, index: Any, node: yaml.Node, depth: int) -> Any:
+        """Convert one child, noting whether it was written as an alias."""
+        used = self.loader.alias_marks.get(_slot(parent, index))
+        if used is None:
+            return self.convert(node, depth)
+        self.aliases.append(_mark(used, self.file))
+        try:
+            return self.convert(node, depth)
+        finally:
+            self.aliases.pop()
+
+    def scalar(self, node: yaml.ScalarNode, mark: Mark) -> Any:
+        try:
+            return self.loader.construct_object(node)
+        except yaml.MarkedYAMLError:
+            raise
+        except (ValueError, OverflowError, TypeError, ArithmeticError) as exc:
+            # e.g. an integer of more than 4300 digits, a timestamp such as 2024-02-30
+            reason = str(exc).split(";")[0]
+            raise mark.error(f"cannot read the value {short(node.value)}: {reason}") from None
 
     def convert(self, node: yaml.Node, depth: int) -> Any:
         mark = _mark(node.start_mark, self.file)
+        self.count += 1
+        if self.count > MAX_VALUES:
+            raise (self.aliases[0] if self.aliases else mark).error(_too_many())
         if depth > MAX_DEPTH:
             raise mark.error(f"nested deeper than {MAX_DEPTH} levels")
         if isinstance(node, yaml.ScalarNode):
-            return self.loader.construct_object(node)
+            return self.scalar(node, mark)
         if id(node) in self.active:
             raise mark.error("a YAML alias refers to a node that contains it (recursive alias)")
         self.active.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
                 out = new_list(mark)
-                for item in node.value:
-                    out.append(self.convert(item, depth + 1))
+                for index, item in enumerate(node.value):
+                    out.append(self.child(node, index, item, depth + 1))
                     out.marks.append(_mark(item.start_mark, self.file))
                 return out
             assert isinstance(node, yaml.MappingNode)
@@ -158,14 +257,14 @@ class _Converter:
                 if not isinstance(key_node, yaml.ScalarNode):
                     raise key_mark.error("a mapping key must be a plain word, not a list or a "
                                          "mapping")
-                key = self.loader.construct_object(key_node)
+                key = self.scalar(key_node, key_mark)
                 if key is None:
                     raise key_mark.error("empty mapping key")
                 if key in result:
                     first = result.key_marks[key]
                     raise key_mark.error(f"duplicate key {key!r} (first given at line "
                                          f"{first.line})")
-                result[key] = self.convert(value_node, depth + 1)
+                result[key] = self.child(node, key_node, value_node, depth + 1)
                 result.key_marks[key] = key_mark
                 result.value_marks[key] = _mark(value_node.start_mark, self.file)
             return result
