@@ -97,7 +97,7 @@ def read_text(path: Path, mark: Mark | None = None) -> str:
         raise where.error(f"cannot read {path}: {exc.strerror}") from None
     except ValueError:  # a NUL in the name
         raise where.error(f"{path!r} is not a valid file name") from None
-    with os.fdopen(fd, "rb") as file:
+    try:
         info = os.fstat(fd)
         if stat.S_ISDIR(info.st_mode):
             raise where.error(f"{path} is a directory, not a tree file")
@@ -107,10 +107,12 @@ def read_text(path: Path, mark: Mark | None = None) -> str:
         if info.st_size > MAX_BYTES:
             raise where.error(f"{path} is {info.st_size} bytes; tree files are at most "
                               f"{MAX_BYTES} bytes")
-        try:
+        with os.fdopen(os.dup(fd), "rb") as file:
             data = file.read(MAX_BYTES + 1)
-        except OSError as exc:
-            raise where.error(f"cannot read {path}: {exc.strerror}") from None
+    except OSError as exc:
+        raise where.error(f"cannot read {path}: {exc.strerror}") from None
+    finally:
+        os.close(fd)
     if len(data) > MAX_BYTES:
         raise where.error(f"{path} is over {MAX_BYTES} bytes; tree files are smaller")
     try:
