@@ -18,6 +18,7 @@ from bt_gasket.tree import load_tree_string
 
 P = "test_executive_tree:Probe"
 S = "test_executive_tree:Scripted"
+TRUST = ["test_executive_tree", "nosuch"]  # the modules the dotted paths below may import
 
 CASES = [
     # (yaml, line, col, fragment of the message)
@@ -77,7 +78,7 @@ CASES = [
 @pytest.mark.parametrize(("text", "line", "col", "fragment"), CASES)
 def test_malformed_tree_names_its_place(text: str, line: int, col: int, fragment: str) -> None:
     with pytest.raises(TreeError) as info:
-        load_tree_string(text, file="bad.yaml")
+        load_tree_string(text, file="bad.yaml", trust=TRUST)
     error = info.value
     assert fragment in error.message
     assert (error.file, error.line, error.col) == ("bad.yaml", line, col), str(error)
@@ -101,9 +102,9 @@ def test_validate_prints_one_line_and_exits_2(tmp_path, capsys) -> None:
     good.write_text(f"root:\n  sequence:\n    children: [{P}, {P}]\n")
     bad = tmp_path / "bad.yaml"
     bad.write_text("root:\n  sequence:\n    children: [{pres: {}}]\n")
-    assert main(["validate", str(good)]) == 0
+    assert main(["validate", str(good), "--trust", "test_executive_tree"]) == 0
     assert "ok (3 nodes)" in capsys.readouterr().out
-    assert main(["validate", str(good), str(bad)]) == 2
+    assert main(["validate", str(good), str(bad), "--trust", "test_executive_tree"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert f"{bad}:3:17: unknown node type 'pres'" in err
@@ -214,7 +215,7 @@ def mutated_trees(draw: st.DrawFn) -> str:
 
 def test_the_valid_seeds_load() -> None:
     for text in VALID:
-        load_tree_string(text, file="seed.yaml")
+        load_tree_string(text, file="seed.yaml", trust=TRUST)
 
 
 @settings(max_examples=2000, deadline=None, derandomize=True, database=None,
@@ -222,7 +223,7 @@ def test_the_valid_seeds_load() -> None:
 @given(mutated_trees())
 def test_mutated_trees_never_traceback(text: str) -> None:
     try:
-        load_tree_string(text, file="mutant.yaml")
+        load_tree_string(text, file="mutant.yaml", trust=TRUST)
     except TreeError as error:
         lines = text.splitlines() or [""]
         assert 1 <= error.line <= len(lines), (str(error), text)

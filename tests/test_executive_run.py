@@ -67,7 +67,8 @@ class InterruptingBackend(FakeBackend):
 
 
 def tree(yaml_text: str) -> py_trees.behaviour.Behaviour:
-    return load_tree_string(textwrap.dedent(yaml_text), file="run.yaml")
+    return load_tree_string(textwrap.dedent(yaml_text), file="run.yaml",
+                            trust=[HERE, __name__])
 
 
 def test_one_tick_per_period_and_advance_after_each_tick() -> None:
@@ -217,7 +218,7 @@ def fake_backend(monkeypatch: pytest.MonkeyPatch) -> list[FakeBackend]:
 def test_run_command_prints_the_outcome_and_every_summary_item(tmp_path, capsys, fake_backend):
     path = tmp_path / "t.yaml"
     path.write_text(f"root: {{{HERE}:Scripted: {{script: [RUNNING, SUCCESS]}}}}\n")
-    assert main(["run", str(path), "--no-live", "--period", "0.1"]) == 0
+    assert main(["run", str(path), "--trust", HERE, "--no-live", "--period", "0.1"]) == 0
     out = capsys.readouterr().out
     assert "SUCCESS: 2 ticks, 0.10 s backend time" in out
     assert "  alignment: 0.5\n" in out and "  ticks_seen: 1\n" in out
@@ -231,7 +232,7 @@ def test_run_command_exits_130_on_ctrl_c(tmp_path, capsys, fake_backend, monkeyp
     import bt_gasket.backends
 
     monkeypatch.setattr(bt_gasket.backends.create_backend, "interrupt_at", 2, raising=False)
-    assert main(["run", str(path), "--no-live"]) == 130
+    assert main(["run", str(path), "--trust", HERE, "--no-live"]) == 130
     out = capsys.readouterr().out
     assert "INTERRUPTED: 2 ticks" in out and "reason: interrupted (Ctrl-C)" in out
     assert fake_backend[0].stops == 1 and fake_backend[0].closed
@@ -240,7 +241,7 @@ def test_run_command_exits_130_on_ctrl_c(tmp_path, capsys, fake_backend, monkeyp
 def test_run_command_timeout_exits_1(tmp_path, capsys, fake_backend):
     path = tmp_path / "t.yaml"
     path.write_text(f"root: {{{HERE}:Scripted: {{script: [RUNNING]}}}}\n")
-    assert main(["run", str(path), "--no-live", "--time-limit", "1"]) == 1
+    assert main(["run", str(path), "--trust", HERE, "--no-live", "--time-limit", "1"]) == 1
     assert "TIMEOUT: 50 ticks, 1.00 s backend time" in capsys.readouterr().out
 
 

@@ -100,7 +100,8 @@ def leaf(name: str, *script: str) -> str:
 
 
 def build(yaml_text: str) -> py_trees.behaviour.Behaviour:
-    return load_tree_string(textwrap.dedent(yaml_text), file="test.yaml")
+    return load_tree_string(textwrap.dedent(yaml_text), file="test.yaml",
+                            trust=[HERE, "test_executive_run"])
 
 
 def nodes_by_name(root: py_trees.behaviour.Behaviour) -> dict[str, py_trees.behaviour.Behaviour]:
@@ -421,7 +422,7 @@ def test_defaults_apply_per_skill_type_and_node_params_win(tmp_path) -> None:
               - {HERE}:Probe: {{name: defaulted}}
               - lib_probe: {{}}
         """))
-    n = nodes_by_name(load_tree(tmp_path / "main.yaml"))
+    n = nodes_by_name(load_tree(tmp_path / "main.yaml", trust=[HERE]))
     assert (n["own"].params.level, n["own"].params.tag) == (3.0, "main")
     assert (n["defaulted"].params.level, n["defaulted"].params.tag) == (1.0, "main")
     assert (n["from_lib"].params.level, n["from_lib"].params.tag) == (7.0, "main")
@@ -489,5 +490,5 @@ def test_includes_are_relative_to_their_file_and_read_once(tmp_path) -> None:
                                                  "  right: {probe3: {name: from right}}\n")
     (tmp_path / "main.yaml").write_text("include: [lib/left.yaml, lib/right.yaml]\n"
                                         "root: {sequence: {children: [left, right]}}\n")
-    n = nodes_by_name(load_tree(tmp_path / "main.yaml"))
+    n = nodes_by_name(load_tree(tmp_path / "main.yaml", trust=[HERE]))
     assert n["from left"].params.level == n["from right"].params.level == 3.0

@@ -17,6 +17,8 @@ from bt_gasket.executive import TickFrame, run_tree
 from bt_gasket.view import LineView, LiveView, TreeModel, header_text, read_log, render, replay
 from bt_gasket.view import render_text as text_of
 
+TRUST = ["--trust", HERE, "--trust", "test_executive_run"]  # the test behaviours' modules
+
 TREE = f"""
 root:
   sequence:
@@ -198,14 +200,14 @@ def write_tree(tmp_path, text: str = TREE):
 
 def test_show_draws_the_static_tree(tmp_path, capsys) -> None:
     path = write_tree(tmp_path)
-    assert main(["show", str(path)]) == 0
+    assert main(["show", str(path), *TRUST]) == 0
     out = stripped(capsys.readouterr().out)
     assert f"{path}: 5 nodes\n- Binary+ [sequence]\n  - perceive [probe]\n  - retry\n" in out
 
 
 def test_show_dot_is_graphviz_text(tmp_path, capsys) -> None:
     path = write_tree(tmp_path)
-    assert main(["show", "--dot", str(path)]) == 0
+    assert main(["show", "--dot", str(path), *TRUST]) == 0
     out = capsys.readouterr().out
     assert out.startswith(f'digraph "{path}" {{')
     assert 'n0 [label="Binary+\\n[sequence]", shape=ellipse];' in out
@@ -292,5 +294,5 @@ def test_show_keeps_a_long_path_on_its_header_line(tmp_path, capsys) -> None:
     deep = tmp_path / ("a_long_folder_name_" * 5)
     deep.mkdir()
     path = write_tree(deep)
-    assert main(["show", str(path)]) == 0
+    assert main(["show", str(path), *TRUST]) == 0
     assert f"{path}: 5 nodes\n- Binary+ [sequence]\n" in stripped(capsys.readouterr().out)

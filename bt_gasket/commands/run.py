@@ -8,6 +8,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from bt_gasket.backends import add_backend_arguments
+from bt_gasket.commands._tree_args import add_trust_arguments, tree_kwargs, tree_path
 
 if TYPE_CHECKING:
     from bt_gasket.executive import RunResult
@@ -17,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="tick a tree on the twin or the robot",
                        description="Tick a YAML tree on a backend until it succeeds, fails, "
                        "reaches the time limit (backend time) or is interrupted (exit 130).")
-    p.add_argument("tree", help="the YAML tree file")
+    p.add_argument("tree", help="the YAML tree file, or the name of a shipped tree")
     add_backend_arguments(p)
     p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
                    help="run time limit in seconds of backend time (default 600, as the paper)")
@@ -27,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="print one line per status change instead of the live view")
     p.add_argument("--log", metavar="FILE.jsonl",
                    help="record every status change and blackboard write (see `replay`)")
+    add_trust_arguments(p, folder_flag=False)
     p.set_defaults(func=main)
 
 
@@ -41,7 +43,7 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"--period must be > 0 s, got {args.period}")
     if not (args.time_limit > 0 and math.isfinite(args.time_limit)):
         raise ConfigError(f"--time-limit must be > 0 s and finite, got {args.time_limit}")
-    root = load_tree(args.tree)
+    root = load_tree(tree_path(args.tree), **tree_kwargs(args))
     try:
         backend = create_backend(args)
     except BtGasketError:

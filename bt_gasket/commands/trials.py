@@ -14,7 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run each TREE on each channel for seeds S..S+N-1 with the paper's "
         "protocol. Rerunning the same command skips the trials already finished.",
     )
-    p.add_argument("trees", nargs="+", metavar="TREE", help="tree files (YAML)")
+    p.add_argument("trees", nargs="+", metavar="TREE",
+                   help="tree files (YAML) or names of shipped trees")
     p.add_argument("--channel", action="append", metavar="C",
                    help="straight, curved, trapezoid or all; repeat or comma-separate "
                    "(default: all)")
@@ -51,6 +52,7 @@ def main(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
+    from bt_gasket.commands._tree_args import tree_path
     from bt_gasket.errors import ConfigError
     from bt_gasket.executors import create_executor
     from bt_gasket.trial_progress import ProgressDisplay
@@ -61,6 +63,7 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError(f"-n {args.n}: need at least one trial")
     if not args.time_limit > 0 or not args.period > 0:
         raise ConfigError("--time-limit and --period must be positive seconds")
+    args.trees = [str(tree_path(tree)) for tree in args.trees]  # shipped names -> files
     for tree in args.trees:
         validate_tree(tree)
     backend_options = {"twin_param": sorted(args.twin_param), "grasp": args.grasp,

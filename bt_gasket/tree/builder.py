@@ -38,23 +38,32 @@ from bt_gasket.tree.subtrees import (
     has_name,
     substitute,
 )
+from bt_gasket.tree.trust import Trust, inside
 
 DOCUMENT_KEYS = ("version", "defaults", "include", "subtrees", "root")
 SUBTREE_KEYS = ("params", "tree", "doc")
 SKILL_SETTINGS = ("name", "remap")
 MAX_NODES = 20_000
+MAX_INCLUDE_NAME = 1024
+WORD_KEY = re.compile(r"^[A-Za-z_][\w-]{0,39}$")
 
 
 
 
 @dataclass
 class Builder:
-    """Builds trees; `registry` is filled on first need (importing skills costs a little)."""
+    """Builds trees; `registry` is filled on first need (importing skills costs a little).
+
+    `trust` says which modules dotted paths may import and which folders (besides the tree's
+    own) includes may read; `roots` are those folders, fixed when the top file is known.
+    """
 
     registry_override: Registry | None = None
     subtrees: dict[str, Subtree] = field(default_factory=dict)
     loaded: set[Path] = field(default_factory=set)
     node_count: int = 0
+    trust: Trust = field(default_factory=Trust)
+    roots: tuple[Path, ...] = ()
 
     @property
     def registry(self) -> Registry:
@@ -63,10 +72,14 @@ class Builder:
     # --- documents -----------------------------------------------------------------------
 
     def load_file(self, path: Path) -> Behaviour:
-        doc = self._document(path, read_text(path), None, ())
+        text = read_text(path)
+        self.trust = self.trust.beside(path)
+        self.roots = (path.parent.resolve(), *self.trust.include_dirs)
+        doc = self._document(path, text, None, ())
         return self._root(doc, str(path))
 
     def load_string(self, text: str, file: str, base: Path) -> Behaviour:
+        self.roots = (base.resolve(), *self.trust.include_dirs)
         doc = self._parse(text, file)
         return self._root(self._read_document(doc, file, base, ()), file)
 
@@ -84,6 +97,18 @@ class Builder:
                              f"got {describe(data)}")
         return data
 
+    def _check_keys(self, data: YMap) -> None:
+        """Unknown top-level keys; one that is not a short word is not quoted (the file may
+        be no tree at all, and its first line a secret)."""
+        for key in data:
+            if key in DOCUMENT_KEYS:
+                continue
+            if isinstance(key, str) and WORD_KEY.match(key):
+                raise data.key_mark(key).error(unknown("top-level key", key, DOCUMENT_KEYS))
+            raise data.key_mark(key).error(
+                f"this is not a tree file: a tree file is a mapping with keys "
+                f"{', '.join(DOCUMENT_KEYS)} (its first key is not one; not quoted)")
+
     def _document(self, path: Path, text: str, at: Mark | None,
                   stack: tuple[Path, ...]) -> tuple[YMap, Defaults]:
         data = self._parse(text, str(path))
@@ -91,9 +116,7 @@ class Builder:
 
     def _read_document(self, data: YMap, file: str, base: Path,
                        stack: tuple[Path, ...]) -> tuple[YMap, Defaults]:
-        for key in data:
-            if key not in DOCUMENT_KEYS:
-                raise data.key_mark(key).error(unknown("top-level key", key, DOCUMENT_KEYS))
+        self._check_keys(data)
         if "version" in data and (data["version"] != 1 or isinstance(data["version"], bool)):
             raise data.value_mark("version").error(
                 f"unsupported version {data['version']!r}; allowed: 1")
@@ -114,9 +137,7 @@ class Builder:
             raise mark.error(f"include takes a file name or a list of file names; got "
                              f"{describe(value)}")
         for name, at in items:
-            if not isinstance(name, str) or not name:
-                raise at.error(f"include entries are file names; got {describe(name)}")
-            path = base / name
+            path = self._include_path(name, at, base)
             resolved = path.resolve()
             if resolved in stack:
                 chain = " -> ".join(p.name for p in (*stack, resolved))
@@ -127,6 +148,28 @@ class Builder:
             if not path.is_file():
                 raise at.error(f"included file not found: {path}")
             self._document(path, read_text(path, at), at, stack)
+
+    def _include_path(self, name: Any, at: Mark, base: Path) -> Path:
+        """base/name, checked: a plain file name inside the tree's folder or an allowed one."""
+        if not isinstance(name, str) or not name:
+            raise at.error(f"include entries are file names; got {describe(name)}")
+        if len(name) > MAX_INCLUDE_NAME:
+            raise at.error(f"include name of {len(name)} characters; file names are at most "
+                           f"{MAX_INCLUDE_NAME}")
+        if any(ord(c) < 0x20 or ord(c) == 0x7F for c in name):
+            raise at.error(f"include name {name!r} has a control character or NUL")
+        path = base / name
+        try:
+            resolved = path.resolve()
+            resolved.is_file()
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise at.error(f"cannot use include {name!r}: {exc}") from None
+        if not inside(resolved, self.roots):
+            folder = self.roots[0] if self.roots else base
+            raise at.error(f"include {name!r} is outside the tree's folder {folder}; includes "
+                           "stay inside it (allow another folder with --include-dir DIR, or "
+                           "`include_dirs:` in bt_gasket_trust.yaml)")
+        return path
 
     def _defaults(self, value: Any, mark: Mark) -> Defaults:
         if value is None:
@@ -226,10 +269,14 @@ class Builder:
             return self._use_subtree(self.subtrees[tag], settings, tag_mark, defaults, stack)
         if is_dotted_path(tag):
             try:
-                obj = load_dotted(tag)
+                obj = load_dotted(tag, self.trust)
             except ValueError as exc:
                 raise tag_mark.error(str(exc)) from None
-            if inspect.isclass(obj) and issubclass(obj, Skill):
+            if not (inspect.isclass(obj) and issubclass(obj, Behaviour)):
+                # checked before anything is called: only a Behaviour class is a node type
+                raise tag_mark.error(f"{tag} is not a py_trees Behaviour subclass; only "
+                                     "Behaviour classes can be node types")
+            if issubclass(obj, Skill):
                 name = node_name(settings, skill_name_of(obj))
                 return self._skill(obj, tag, name, settings, tag_mark, defaults)
             return self._behaviour(obj, tag, name, settings, tag_mark)
@@ -249,7 +296,7 @@ class Builder:
             raise mark.error(f"{context} a skill needs a skill name; got {describe(tag)}")
         if is_dotted_path(tag):
             try:
-                obj = load_dotted(tag)
+                obj = load_dotted(tag, self.trust)
             except ValueError as exc:
                 raise mark.error(str(exc)) from None
             if inspect.isclass(obj) and issubclass(obj, Skill):
@@ -352,10 +399,8 @@ class Builder:
             out[key] = target
         return out
 
-    def _behaviour(self, obj: Any, tag: str, name: str | None, settings: YMap,
+    def _behaviour(self, obj: type[Behaviour], tag: str, name: str | None, settings: YMap,
                    tag_mark: Mark) -> Behaviour:
-        if not callable(obj):
-            raise tag_mark.error(f"{tag} is not a class or a function")
         kwargs = {k: _as_enum(obj, k, v, settings.value_mark(k)) for k, v in settings.items()}
         kwargs.setdefault("name", name if name != tag else getattr(obj, "__name__", tag))
         try:

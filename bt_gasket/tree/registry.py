@@ -1,5 +1,7 @@
 """Where skill names come from: bt_gasket.skills, the `bt_gasket.skills` entry points, dotted paths.
 
+A dotted path imports its module only when the load's Trust allows it (tree/trust.py).
+
 A skill's tag in tree files is its `skill_name`, or the snake_case of its class name. Modules
 that fail to import are remembered (not hidden), so an unknown-node error can say why a skill
 is missing and `bt-gasket skills` can report the failure.
@@ -18,8 +20,8 @@ from types import ModuleType
 from typing import Any
 
 from bt_gasket.skill import MotionSkill, Skill
+from bt_gasket.tree.trust import ENTRY_POINT_GROUP, MODULE_NAME, Trust
 
-ENTRY_POINT_GROUP = "bt_gasket.skills"
 SKILLS_PACKAGE = "bt_gasket.skills"
 _ABSTRACT = (Skill, MotionSkill)
 
@@ -116,11 +118,16 @@ def is_dotted_path(tag: str) -> bool:
     return ":" in tag
 
 
-def load_dotted(path: str) -> Any:
-    """`pkg.mod:Name` -> the object; ValueError with a one-line reason when it cannot."""
+def load_dotted(path: str, trust: Trust) -> Any:
+    """`pkg.mod:Name` -> the object; ValueError with a one-line reason when it cannot.
+
+    The module is imported only when `trust` allows it: importing runs its top level.
+    """
     module_name, _, attr = path.partition(":")
-    if not module_name or not attr:
+    if not MODULE_NAME.match(module_name) or not MODULE_NAME.match(attr):
         raise ValueError(f"dotted path {path!r} must look like package.module:ClassName")
+    if not trust.allows(module_name):
+        raise ValueError(trust.refusal(module_name))
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
