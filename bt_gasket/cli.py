@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from bt_gasket.errors import BtGasketError
+from bt_gasket.printable import printable
 
 COMMANDS = (
     "run",
@@ -56,7 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except BtGasketError as exc:
-        print(f"bt-gasket: {exc}", file=sys.stderr)
+        print(f"bt-gasket: {printable(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("bt-gasket: interrupted", file=sys.stderr)
@@ -66,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # unforeseen bad input or a bug: one line, not a traceback
         if os.environ.get("BT_GASKET_DEBUG"):
             raise
-        print(f"bt-gasket {args.command}: {type(exc).__name__}: {exc} "
+        print(f"bt-gasket {args.command}: {type(exc).__name__}: {printable(exc)} "
               "(BT_GASKET_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 1
 

@@ -28,6 +28,7 @@ from rich.text import Text
 from bt_gasket import blackboard as bb
 from bt_gasket.errors import BtGasketError
 from bt_gasket.executive import RunResult, StatusChange, TickFrame, walk
+from bt_gasket.printable import printable
 
 LOG_VERSION = 1
 GLYPHS = {"SUCCESS": ("✓", "green"), "FAILURE": ("✕", "red"), "RUNNING": ("*", "yellow"),
@@ -47,6 +48,7 @@ class Row:
     kind: str
     status: str = "INVALID"
     feedback: str = ""
+    seq: int = 0  # when its status last changed (the model's change count), for recency
 
 
 @dataclass
@@ -55,6 +57,7 @@ class TreeModel:
 
     rows: list[Row]
     board: dict[str, Any] = field(default_factory=dict)
+    changes_seen: int = 0
 
     @classmethod
     def from_root(cls, root: Behaviour) -> TreeModel:
@@ -75,6 +78,9 @@ class TreeModel:
     def apply(self, changes: Iterable[StatusChange]) -> None:
         for change in changes:
             row = self.rows[change.node]
+            if row.status != change.status:
+                self.changes_seen += 1
+                row.seq = self.changes_seen
             row.status, row.feedback = change.status, change.feedback
 
 
@@ -137,39 +143,75 @@ def running_path(rows: Sequence[Row]) -> set[int]:
     return path
 
 
+def rows_to_show(rows: Sequence[Row], max_rows: int) -> list[int]:
+    """At most max_rows rows, in tree order, chosen by what matters now.
+
+    First the RUNNING path from the root to the running leaf (what the robot is doing), then
+    the most recent failures (with their ancestors, so each sits in its place), then the other
+    ticked nodes and the idle ones in tree order, until the budget is spent. When even the
+    RUNNING path is longer than the budget, its deepest rows win: the running leaf shows.
+    """
+    if len(rows) <= max_rows:
+        return list(range(len(rows)))
+    budget = max(max_rows, 1)
+    keep: list[int] = []
+    chosen: set[int] = set()
+
+    def take(index: int) -> None:
+        chain = []
+        while index != -1 and index not in chosen:
+            chain.append(index)
+            index = rows[index].parent
+        if len(chosen) + len(chain) <= budget:
+            chosen.update(chain)
+            keep.extend(chain)
+
+    path = sorted(running_path(rows))
+    for i in path[-budget:]:
+        chosen.add(i)
+    failures = [i for i, r in enumerate(rows) if r.status == "FAILURE"]
+    for i in sorted(failures, key=lambda i: rows[i].seq, reverse=True):
+        take(i)
+    ticked = [i for i, r in enumerate(rows) if r.status != "INVALID"]
+    for i in (*ticked, *range(len(rows))):
+        if len(chosen) >= budget:
+            break
+        take(i)
+    return sorted(chosen)
+
+
 def render(model: TreeModel, header: str, max_rows: int | None = None) -> RenderableType:
-    """The tree with glyphs, colours, the RUNNING path in bold, feedback, and the panel."""
+    """The tree with glyphs, colours, the RUNNING path in bold, feedback, and the panel.
+
+    Names, kinds and feedback come from tree files and skills: they are drawn as plain Text
+    with control characters escaped, never as markup or raw terminal codes.
+    """
     rows = model.rows
     shown = list(range(len(rows)))
-    if max_rows is not None and len(shown) > max_rows:
-        keep = {i for i, r in enumerate(rows) if r.status != "INVALID"}
-        for i in list(keep):
-            parent = rows[i].parent
-            while parent != -1 and parent not in keep:
-                keep.add(parent)
-                parent = rows[parent].parent
-        shown = sorted(keep | {0})[:max_rows]
+    if max_rows is not None:
+        shown = rows_to_show(rows, max_rows)
     path = running_path(rows)
-    lines = [Text(header, style="bold")]
+    one_line = max_rows is not None  # the live view: a row wrapped would push others off
+    lines = [Text(printable(header), style="bold")]
     for i in shown:
         row = rows[i]
         glyph, colour = GLYPHS.get(row.status, ("?", ""))
-        line = Text("  " * row.depth)
+        line = Text("  " * row.depth, no_wrap=one_line, overflow="ellipsis")
         line.append(glyph, style=colour)
         line.append(" ")
-        line.append(row.name, style=("bold " + colour) if i in path else colour)
+        line.append(printable(row.name), style=("bold " + colour) if i in path else colour)
         if row.kind != row.name:
-            line.append(f" [{row.kind}]", style="dim")
+            line.append(f" [{printable(row.kind)}]", style="dim")
         if row.feedback:
-            line.append(f" -- {row.feedback}", style="italic")
+            line.append(f" -- {printable(row.feedback)}", style="italic")
         lines.append(line)
     if max_rows is not None and len(shown) < len(rows):
-        lines.append(Text(f"  ({len(rows) - len(shown)} idle nodes not shown)", style="dim"))
+        lines.append(Text(f"  ({len(rows) - len(shown)} nodes not shown)", style="dim"))
     table = Table(show_header=False, box=None, padding=(0, 1))
     table.add_column(style="cyan")
     table.add_column()
     for key, value in panel_values(model.board):
-        table.add_row(key, value)
+        table.add_row(key, Text(printable(value)))
     return Group(*lines, Text(""), table)
 
 
@@ -276,12 +318,12 @@ class LineView:
             row = self.model.rows[change.node]
             glyph, colour = GLYPHS.get(change.status, ("?", ""))
             line = Text(f"[{frame.time:9.3f} s] tick {frame.tick:6d}  ")
-            line.append(f"{glyph} {change.status:<7} ", style=colour)
-            line.append("  " * row.depth + row.name)
+            line.append(f"{glyph} {printable(change.status):<7} ", style=colour)
+            line.append("  " * row.depth + printable(row.name))
             if row.kind != row.name:
-                line.append(f" [{row.kind}]", style="dim")
+                line.append(f" [{printable(row.kind)}]", style="dim")
             if change.feedback:
-                line.append(f" -- {change.feedback}")
+                line.append(f" -- {printable(change.feedback)}")
             if self.console.is_terminal:
                 self.console.print(line, soft_wrap=True)
             else:  # a pipe or a file: plain text, and much cheaper than rich's layout
@@ -451,6 +493,7 @@ def dot_text(model: TreeModel, title: str = "tree") -> str:
     """Graphviz dot text of the tree: skills as boxes, composites and decorators as ellipses."""
 
     def quote(text: str) -> str:
+        text = printable(text)
         return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
     lines = [f"digraph {quote(title)} {{", "  graph [ordering=out];",

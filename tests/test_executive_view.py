@@ -105,7 +105,8 @@ def test_large_trees_show_the_visited_part_when_they_do_not_fit() -> None:
     console = Console(file=io.StringIO(), width=80, color_system=None)
     console.print(render(TreeModel.from_root(root), "h", max_rows=10))
     out = console.file.getvalue()
-    assert "(30 idle nodes not shown)" in out and "n5" not in out
+    # the visited rows first, then idle ones in tree order while the budget lasts
+    assert "(22 nodes not shown)" in out and "n7" in out and "n8" not in out
 
 
 def run_logged(tmp_path, view=None):

@@ -22,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bt_gasket.errors import ConfigError
+    from bt_gasket.printable import printable
     from bt_gasket.view import LineView, LiveView, read_log, replay
 
     if not args.speed >= 0:
@@ -30,10 +31,10 @@ def main(args: argparse.Namespace) -> int:
     live = sys.stdout.isatty() and not args.no_live
     view = LiveView() if live else LineView()
     replay(log, view, speed=args.speed, pause_at_failures=args.pause_at_failures)
-    if log.end is not None:
-        print(f"{log.end.get('status')}: {log.end.get('tick')} ticks, "
-              f"{float(log.end.get('t', 0.0)):.2f} s backend time"
-              + (f"; reason: {log.end['reason']}" if log.end.get("reason") else ""))
+    if log.end is not None:  # the log is a file like any other: its text is escaped
+        print(printable(f"{log.end.get('status')}: {log.end.get('tick')} ticks, "
+                        f"{float(log.end.get('t', 0.0)):.2f} s backend time"
+                        + (f"; reason: {log.end['reason']}" if log.end.get("reason") else "")))
     else:
         print("the log has no end record (the run was cut short)")
     return 0

@@ -71,9 +71,11 @@ def print_result(result: RunResult) -> None:
     rate = result.backend_time / result.wall_time if result.wall_time > 0 else float("inf")
     print(f"{result.status}: {result.ticks} ticks, {result.backend_time:.2f} s backend time, "
           f"{result.wall_time:.2f} s wall (x{rate:.1f} real time)")
+    from bt_gasket.printable import printable  # a reason quotes node names and feedback
+
     if result.reason:
-        print(f"reason: {result.reason}")
+        print(f"reason: {printable(result.reason)}")
     for key, value in result.summary.items():
         shown = f"{value:.4g}" if isinstance(value, float) else str(value)
-        print(f"  {key}: {shown}")
+        print(f"  {key}: {printable(shown)}")
     print("counters: " + " ".join(f"{k}={v}" for k, v in result.counters.items()))
