@@ -78,7 +78,10 @@ def tree_name(path: str | os.PathLike[str]) -> str:
 
 
 def tree_files(path: Path) -> list[Path]:
-    """The tree file and every file it includes, recursively (for the settings fingerprint)."""
+    """The tree file and every file it includes, recursively (for the settings fingerprint),
+    and the bt_gasket_trust.yaml beside it."""
+    from bt_gasket.tree.trust import TRUST_FILE
+
     seen: list[Path] = []
     stack = [path.resolve()]
     while stack:
@@ -95,7 +98,8 @@ def tree_files(path: Path) -> list[Path]:
             includes = [includes]
         for inc in includes if isinstance(includes, list) else []:
             stack.append((current.parent / str(inc)).resolve())
-    return seen
+    trust = path.resolve().parent / TRUST_FILE  # what the tree may import: part of the run
+    return [*seen, trust] if trust.is_file() and seen else seen
 
 
 def fingerprint(tree_path: Path, settings: dict[str, Any]) -> str:

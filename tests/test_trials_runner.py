@@ -59,6 +59,7 @@ class Misbehave(py_trees.behaviour.Behaviour):
 def tree(tmp_path: Path, name: str, **settings: object) -> Path:
     body = json.dumps(settings) if settings else "{}"
     path = tmp_path / f"{name}.yaml"
+    (tmp_path / "bt_gasket_trust.yaml").write_text("trusted_modules: [test_trials_runner]\n")
     path.write_text(f"version: 1\nroot:\n  sequence:\n    children:\n"
                     f"      - test_trials_runner:Misbehave: {body}\n")
     return path
@@ -287,6 +288,7 @@ def test_each_trial_runs_a_snapshot_of_its_tree_kept_with_the_results(tmp_path: 
         "version: 1\nsubtrees:\n  wait:\n    tree:\n"
         "      test_trials_runner:Misbehave: {action: succeed, on_seed: 0}\n")
     main_tree = tmp_path / "uses.yaml"
+    (tmp_path / "bt_gasket_trust.yaml").write_text("trusted_modules: [test_trials_runner]\n")
     main_tree.write_text("version: 1\ninclude: [sub/shared.yaml]\nroot:\n  wait: {}\n")
     assert run_cli(str(main_tree), "--channel", "straight", "-n", "1", "--out", str(out)) == 0
     (rec,) = records(out)
