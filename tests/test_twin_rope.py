@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.bench.rope_calibration import droop as grid_droop
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
+from bt_gasket.bench.rope_calibration import droop as grid_droop
 from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
 

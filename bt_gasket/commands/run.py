@@ -8,6 +8,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from bt_gasket.backends import add_backend_arguments
+from bt_gasket.commands._tree_args import add_trust_arguments, tree_kwargs, tree_path
 
 if TYPE_CHECKING:
     from bt_gasket.executive import RunResult
@@ -17,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="tick a tree on the twin or the robot",
                        description="Tick a YAML tree on a backend until it succeeds, fails, "
                        "reaches the time limit (backend time) or is interrupted (exit 130).")
-    p.add_argument("tree", help="the YAML tree file")
+    p.add_argument("tree", help="the YAML tree file, or the name of a shipped tree")
     add_backend_arguments(p)
     p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
                    help="run time limit in seconds of backend time (default 600, as the paper)")
@@ -32,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "'*' matches any characters) matches PATTERN by a stand-in: "
                    "always_success, always_failure, running, success_after:N, "
                    "failure_after:N (repeatable; a pattern matching nothing is an error)")
+    add_trust_arguments(p, folder_flag=False)
     p.set_defaults(func=main)
 
 
@@ -48,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
     if not (args.time_limit > 0 and math.isfinite(args.time_limit)):
         raise ConfigError(f"--time-limit must be > 0 s and finite, got {args.time_limit}")
     rules = [parse_rule(text) for text in args.substitute]
-    root = load_tree(args.tree)
+    root = load_tree(tree_path(args.tree), **tree_kwargs(args))
     if rules:
         root = substitute(root, rules)
     try:
@@ -78,9 +80,11 @@ def print_result(result: RunResult) -> None:
     rate = result.backend_time / result.wall_time if result.wall_time > 0 else float("inf")
     print(f"{result.status}: {result.ticks} ticks, {result.backend_time:.2f} s backend time, "
           f"{result.wall_time:.2f} s wall (x{rate:.1f} real time)")
+    from bt_gasket.printable import printable  # a reason quotes node names and feedback
+
     if result.reason:
-        print(f"reason: {result.reason}")
+        print(f"reason: {printable(result.reason)}")
     for key, value in result.summary.items():
         shown = f"{value:.4g}" if isinstance(value, float) else str(value)
-        print(f"  {key}: {shown}")
+        print(f"  {key}: {printable(shown)}")
     print("counters: " + " ".join(f"{k}={v}" for k, v in result.counters.items()))
