@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RANKS: dict[str, int] = {
     "bt_gasket": 9,
     "bt_gasket.errors": 0,
+    "bt_gasket.printable": 0,
     "bt_gasket.geometry": 1,
     "bt_gasket.blackboard": 2,
     "bt_gasket.perception": 3,
