@@ -146,10 +146,8 @@ def test_wrap_angle_and_the_moved_types_keep_their_old_import_paths() -> None:
 
 
 def test_channel_kinds_have_one_source() -> None:
-    from bt_gasket.backends.mujoco.options import CHANNELS
-    from bt_gasket.blackboard import ChannelEstimate
+    from bt_gasket.geometry.channel_registry import names
     from bt_gasket.geometry.channels import CHANNEL_KINDS
 
-    assert CHANNELS is CHANNEL_KINDS
+    assert names()[:3] == CHANNEL_KINDS  # the registry: the built-ins, then the user's files
     assert all(channel_def(kind).kind == kind for kind in CHANNEL_KINDS)
-    assert ChannelEstimate.model_json_schema()["properties"]["kind"]["enum"] == list(CHANNEL_KINDS)

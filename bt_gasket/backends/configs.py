@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-Channel = Literal["straight", "curved", "trapezoid"]
+Channel = str  # a registered channel name or a channel file (the channel registry checks it)
 
 
 class MujocoConfig(BaseModel):

@@ -15,12 +15,11 @@ import tempfile
 from pathlib import Path
 
 from bt_gasket.errors import ConfigError
-from bt_gasket.geometry.channels import CHANNEL_KINDS
+from bt_gasket.geometry.channel_registry import names as channel_names
 
 TREE_DIR = Path(__file__).resolve().parents[2] / "trees"
 PREFERRED = ("binary_plus.yaml", "binary.yaml",
              "unidirectional.yaml")
-CHANNELS = CHANNEL_KINDS
 
 
 def bench_tree() -> Path:
@@ -34,6 +33,17 @@ def bench_tree() -> Path:
                       "set BT_GASKET_BENCH_TREE=path/to/tree.yaml")
 
 
+def _channels(args: argparse.Namespace) -> list[str]:
+    """`bench --channel NAME|FILE` (repeatable), else every registered channel."""
+    from bt_gasket.geometry.channel_registry import get
+
+    given = getattr(args, "channel", None) or []
+    try:
+        return [get(c).kind for c in given] if given else list(channel_names())
+    except ValueError as exc:
+        raise ConfigError(f"--channel: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> dict:
     from bt_gasket.executors import create_executor
     from bt_gasket.trials import WORKER_PRELOAD, make_tasks, run_batch
@@ -43,7 +53,8 @@ def run(args: argparse.Namespace) -> dict:
     if per_channel < 1:
         raise ConfigError(f"-n {per_channel}: need at least one trial per channel")
     seeds = range(args.seed, args.seed + per_channel)
-    tasks = make_tasks([tree], CHANNELS, seeds)
+    channels = _channels(args)
+    tasks = make_tasks([tree], channels, seeds)
     executor = create_executor("local", args.jobs, preload=WORKER_PRELOAD)
     with tempfile.TemporaryDirectory(prefix="bt-gasket-bench-") as out:
         report = run_batch(tasks, executor, out)
@@ -53,7 +64,7 @@ def run(args: argparse.Namespace) -> dict:
     if not records:
         raise ConfigError("no trial finished; see `bt-gasket trials` for the reasons")
     per: dict[str, dict[str, float]] = {}
-    for channel in CHANNELS:
+    for channel in channels:
         mine = [r for r in records if r.channel == channel]
         if not mine:
             continue

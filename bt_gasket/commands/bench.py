@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=at_least(0), default=0)
     p.add_argument("--jobs", type=at_least(1), default=2, help="parallel workers (trials suite)")
     p.add_argument("-n", type=at_least(1), default=None, help="repetitions / scenes / trials")
+    p.add_argument("--channel", action="append", metavar="NAME|FILE", default=[],
+                   help="the channels the perception and trials suites use (repeatable; "
+                   "default: every registered channel)")
     p.set_defaults(func=main)
 
 

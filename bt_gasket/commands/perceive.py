@@ -14,7 +14,18 @@ import sys
 
 from bt_gasket.commands import at_least
 
-KINDS = ("straight", "curved", "trapezoid")
+
+def __getattr__(name: str) -> object:
+    if name == "KINDS":  # the channel registry lists them now (user files included)
+        import warnings
+
+        from bt_gasket.geometry.channel_registry import names
+
+        warnings.warn("bt_gasket.commands.perceive.KINDS is deprecated; use "
+                      "bt_gasket.geometry.channel_registry.names()", DeprecationWarning,
+                      stacklevel=2)
+        return names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,8 +36,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("image", nargs="?", metavar="IMAGE", help="PNG/JPEG overhead image")
     p.add_argument("--camera", metavar="YAML", help="camera.yaml (from `bt-gasket calibrate` "
                    "or --save-camera); required with IMAGE")
-    p.add_argument("--twin", choices=KINDS, help="render a twin scene of this channel instead "
-                   "of reading IMAGE")
+    p.add_argument("--twin", metavar="NAME|FILE", help="render a twin scene of this channel "
+                   "(a registered name or a channel file) instead of reading IMAGE")
+    p.add_argument("--channel", action="append", metavar="NAME|FILE", default=[],
+                   help="classify among these channels only (repeatable; a channel file is "
+                   "registered on the way; default: every registered channel)")
     p.add_argument("--seed", type=at_least(0), default=0, help="twin scene seed (with --twin)")
     p.add_argument("--save-image", metavar="PNG", help="with --twin: also write the frame")
     p.add_argument("--save-camera", metavar="YAML", help="with --twin: also write its camera")
@@ -71,7 +85,8 @@ def main(args: argparse.Namespace) -> int:
     plan = _read_plan(args.plan) if args.plan else None
     params = _read_segmentation(args.segmentation) if args.segmentation else None
     result = perceive_scene(frame, what=args.what, method=args.method,
-                            centreline=args.centreline, params=params)
+                            centreline=args.centreline, params=params,
+                            templates=_templates(args.channel))
     if args.overlay:
         from bt_gasket.perception.overlay import draw_overlay
 
@@ -114,6 +129,20 @@ def _print_summary(result: object) -> None:
         ends = ", ".join(f"({p[0] * 1000:.1f}, {p[1] * 1000:.1f})" for p in g.endpoints)
         print(f"gasket: length {g.length * 1000:.1f} mm, {len(g.centreline)} points, "
               f"ends (mm): {ends}")
+
+
+def _templates(channels: list[str]):  # -> list[Template] | None
+    """The templates of the --channel names or files; None: every registered channel."""
+    if not channels:
+        return None
+    from bt_gasket.errors import ConfigError
+    from bt_gasket.geometry.channel_registry import get
+    from bt_gasket.perception.templates import template_of
+
+    try:
+        return [template_of(get(c).kind) for c in channels]
+    except ValueError as exc:
+        raise ConfigError(f"--channel: {exc}") from None
 
 
 def _read_image(path: str):  # -> np.ndarray
@@ -196,9 +225,15 @@ def _read_segmentation(path: str):  # -> SegmentationParams
 
 def _twin_frame(args: argparse.Namespace):  # -> Frame
     from bt_gasket.backends.mujoco.backend import MujocoBackend
+    from bt_gasket.errors import ConfigError
+    from bt_gasket.geometry.channel_registry import get
     from bt_gasket.perception.calibration import save_camera
 
-    with MujocoBackend(channel=args.twin, seed=args.seed) as twin:
+    try:
+        name = get(args.twin).kind
+    except ValueError as exc:
+        raise ConfigError(f"--twin: {exc}") from None
+    with MujocoBackend(channel=name, seed=args.seed) as twin:
         frame = twin.capture("overhead")
     if args.save_image:
         _write_image(args.save_image, frame.image)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-CHANNEL_CHOICES = ("straight", "curved", "trapezoid")
+from bt_gasket.geometry.channels import CHANNEL_KINDS
+
+CHANNEL_CHOICES = CHANNEL_KINDS  # what `all` means: the paper's three
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,8 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("trees", nargs="+", metavar="TREE", help="tree files (YAML)")
     p.add_argument("--channel", action="append", metavar="C",
-                   help="straight, curved, trapezoid or all; repeat or comma-separate "
-                   "(default: all)")
+                   help="a registered channel name, a channel file (.yaml, .svg) or all (the "
+                   "paper's three); repeat or comma-separate (default: all)")
     p.add_argument("-n", "--trials", type=int, default=10, dest="n",
                    help="trials per tree and channel (default 10, as in the paper)")
     p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
@@ -102,20 +104,25 @@ def _stop_like_ctrl_c(signum: int, frame: object) -> None:
 
 
 def parse_channels(values: list[str] | None) -> list[str]:
-    """`--channel a,b --channel c` or `all`, in the paper's order, with a clear error."""
+    """`--channel a,b --channel c` or `all`, in the registry's order, with a clear error.
+
+    A channel file is registered (and exported to the workers) and named by its `name:`.
+    """
     from bt_gasket.errors import ConfigError
+    from bt_gasket.geometry.channel_registry import get
+    from bt_gasket.geometry.channel_registry import names as registered
 
     names: list[str] = []
     for value in values or ["all"]:
         for name in (v.strip() for v in value.split(",")):
             if name == "all":
                 names.extend(CHANNEL_CHOICES)
-            elif name in CHANNEL_CHOICES:
-                names.append(name)
-            else:
-                raise ConfigError(f"--channel {name!r}: expected one of "
-                                  f"{', '.join(CHANNEL_CHOICES)} or all")
-    return [c for c in CHANNEL_CHOICES if c in names]
+                continue
+            try:
+                names.append(get(name).kind)
+            except ValueError as exc:
+                raise ConfigError(f"--channel {name!r}: {exc}") from None
+    return [c for c in registered() if c in names]
 
 
 def validate_tree(path: str) -> None:

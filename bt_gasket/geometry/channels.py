@@ -3,7 +3,10 @@
 The twin builds its walls from a definition, perception renders its template from the same
 definition, and planning walks its centreline, so a new channel shape is a new definition and
 no new code. Dimensions are the paper's (section "Channels and Gasket") and the authors' own
-channel files, converted from inches. `CHANNEL_KINDS` is the one list of the kinds.
+channel files, converted from inches. `CHANNEL_KINDS` names the three built-in kinds; the
+registry (`bt_gasket.geometry.channel_registry`) holds them and the user's channel files, and
+`channel_def(name_or_file)` reads it. A definition's corners and tightest bend come from its
+geometry (`bends`), so trees and planning branch on properties, not on a kind's name.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from bt_gasket.geometry.frames import Pose2D
 from bt_gasket.geometry.paths import cumulative_length
 
 __all__ = [
+    "BUILTINS",
     "CHANNEL_KINDS",
     "INCH",
     "ChannelDef",
@@ -25,14 +29,22 @@ __all__ = [
     "GasketSpec",
     "Pose2D",
     "channel_def",
+    "corner_vertices",
     "curved",
     "straight",
     "trapezoid",
 ]
 
 INCH = 0.0254
-ChannelKind = Literal["straight", "curved", "trapezoid"]
-CHANNEL_KINDS: tuple[ChannelKind, ...] = ("straight", "curved", "trapezoid")
+# a channel's name: a built-in kind or the `name:` of a channel file (the registry checks it)
+ChannelKind = str
+BuiltinKind = Literal["straight", "curved", "trapezoid"]
+CHANNEL_KINDS: tuple[BuiltinKind, ...] = ("straight", "curved", "trapezoid")
+# A vertex turning more than SHARP_TURN is a sharp corner (arcs are sampled far finer); a run of
+# bends tighter than CORNER_RADIUS turning at least CORNER_TURN in all is one rounded corner.
+SHARP_TURN = math.radians(10.0)
+CORNER_RADIUS = 0.05
+CORNER_TURN = math.radians(20.0)
 
 
 @dataclass(frozen=True)
@@ -53,6 +65,8 @@ class ChannelDef:
     body_width: float  # outer width of the channel body across the centreline, m
     corners: tuple[int, ...] = ()
     side_names: tuple[str, ...] = ()
+    source: str = ""  # the channel file it was read from; "" for a built-in
+    gasket_length: float | None = None  # the gasket cut for it, m; None: the paper's 26.5 in
     _cum: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -113,6 +127,24 @@ class ChannelDef:
             return [(0.0, 1.0)]
         return [(f[i], f[i + 1] if i + 1 < len(f) else 1.0 + f[0]) for i in range(len(f))]
 
+    def bends(self) -> tuple[tuple[int, ...], float]:
+        """(vertex indices of the corners, tightest bend radius in m) from the geometry alone.
+
+        A sharp vertex is a corner of radius 0; a rounded one is the middle vertex of a run
+        of bends tighter than CORNER_RADIUS that turns at least CORNER_TURN. A straight
+        channel's tightest bend is inf.
+        """
+        return corner_vertices(self.vertices, self.closed)
+
+    @property
+    def tightest_bend(self) -> float:
+        return self.bends()[1]
+
+    @property
+    def n_corners(self) -> int:
+        """Corners of the shape: the listed ones of a closed channel, else the derived ones."""
+        return len(self.corners) if self.closed and self.corners else len(self.bends()[0])
+
     def outline(self, pose: Pose2D | None = None, width: float | None = None) -> list[np.ndarray]:
         """Polygons (closed rings) of the body footprint, for rendering masks and templates.
 
@@ -123,6 +155,52 @@ class ChannelDef:
         if pose is not None:
             ring = [pose.apply(r) for r in ring]
         return ring
+
+
+def corner_vertices(vertices: np.ndarray, closed: bool) -> tuple[tuple[int, ...], float]:
+    """Corner vertex indices and the tightest bend radius of a centreline (see ChannelDef.bends)."""
+    v = np.asarray(vertices, dtype=float)
+    n = len(v)
+    if n < 3:
+        return (), math.inf
+    idx = range(n) if closed else range(1, n - 1)
+    turn = np.zeros(n)
+    radius = np.full(n, math.inf)
+    for i in idx:
+        a, b = v[i] - v[i - 1], v[(i + 1) % n] - v[i]
+        la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        if la < 1e-12 or lb < 1e-12:
+            continue
+        cross = a[0] * b[1] - a[1] * b[0]
+        turn[i] = math.atan2(cross, float(a @ b))
+        if abs(turn[i]) > SHARP_TURN:
+            radius[i] = 0.0
+        elif abs(turn[i]) > 1e-9:
+            radius[i] = (la + lb) / 2 / abs(turn[i])
+    corners: list[int] = []
+    sharp = np.abs(turn) > SHARP_TURN
+    rounded = (radius < CORNER_RADIUS) & ~sharp
+    order = list(range(n))
+    if closed and not rounded.all():  # start outside a run so no run is split at index 0
+        start = int(np.argmin(rounded))
+        order = order[start:] + order[:start]
+    i = 0
+    while i < n:
+        j = order[i]
+        if sharp[j]:
+            corners.append(j)
+        if not rounded[j]:
+            i += 1
+            continue
+        run = []
+        while i < n and rounded[order[i]]:
+            run.append(order[i])
+            i += 1
+        total = float(np.sum(turn[run]))
+        if abs(total) >= CORNER_TURN:  # the vertex where half the run's turn is done
+            acc = np.cumsum(turn[run]) / total
+            corners.append(run[min(int(np.searchsorted(acc, 0.5 - 1e-9)), len(run) - 1)])
+    return tuple(sorted(corners)), float(radius.min())
 
 
 def _offset_polyline(vertices: np.ndarray, half_width: float, closed: bool) -> list[np.ndarray]:
@@ -221,12 +299,17 @@ def trapezoid() -> ChannelDef:
     )
 
 
+BUILTINS = {"straight": straight, "curved": curved, "trapezoid": trapezoid}
+
+
 def channel_def(kind: str) -> ChannelDef:
-    """The definition for a channel kind, with the allowed values in the error."""
-    factories = {"straight": straight, "curved": curved, "trapezoid": trapezoid}
-    if kind not in factories:
-        raise ValueError(f"unknown channel kind {kind!r}; expected one of {sorted(CHANNEL_KINDS)}")
-    return factories[kind]()
+    """The definition of a registered channel name or a channel file (.yaml or .svg).
+
+    A ValueError names the registered channels when there is none of that name.
+    """
+    from bt_gasket.geometry.channel_registry import get  # the registry builds on this module
+
+    return get(kind)
 
 
 @dataclass(frozen=True)

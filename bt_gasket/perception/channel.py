@@ -40,7 +40,7 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
-from bt_gasket.perception.templates import Template, builtin_templates
+from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
@@ -149,7 +149,7 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     """
     image = check_image(frame.image, frame.camera)
     camera = frame.camera
-    temps = list(templates or builtin_templates())
+    temps = list(templates or registered_templates())
     seg = segmentation or segment(smooth(image, params), method, params)
     candidates = find_candidates(seg, camera, temps)
     if not candidates:

@@ -34,7 +34,7 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
-from bt_gasket.perception.templates import builtin_template, fill_prism
+from bt_gasket.perception.templates import fill_prism, template_of
 
 MIN_VISIBLE = 0.85  # share of the gasket's length that must be seen end to end
 
@@ -217,7 +217,7 @@ def _footprint(channel: ChannelEstimate, camera: CameraModel) -> np.ndarray:
     pose = Pose2D(channel.pose.x, channel.pose.y, channel.pose.yaw)
     top = camera.table_z + channel.rim_height
     mask = np.zeros((camera.height, camera.width), np.uint8)
-    fill_prism(mask, builtin_template(channel.kind).rings(pose), camera, top, 1, bottom=top)
+    fill_prism(mask, template_of(channel.kind).rings(pose), camera, top, 1, bottom=top)
     return mask.astype(bool)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -17,6 +18,7 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
+from bt_gasket.perception.templates import Template
 
 What = Literal["both", "channel", "gasket"]
 
@@ -35,11 +37,13 @@ def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
                    centreline: CentrelineSource = "model",
                    params: SegmentationParams | None = None,
                    min_visible: float = MIN_VISIBLE,
-                   channel: ChannelEstimate | None = None) -> SceneResult:
+                   channel: ChannelEstimate | None = None,
+                   templates: Sequence[Template] | None = None) -> SceneResult:
     """Estimate what was asked; failures are returned (with reasons), never raised.
 
     The gasket is looked for even when the channel is not found (mapped to the table plane
-    then), so one look reports everything that went wrong.
+    then), so one look reports everything that went wrong. `templates` limits the channels
+    classified among (default: every registered one).
     """
     result = SceneResult()
     errors: list[PerceptionError] = []
@@ -52,7 +56,8 @@ def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
     if what in ("both", "channel"):
         try:
             result.channel = detect_channel(frame, method=method, centreline=centreline,
-                                            params=params, segmentation=seg)
+                                            params=params, segmentation=seg,
+                                            templates=templates)
             known = result.channel.estimate
         except PerceptionError as exc:
             errors.append(exc)

@@ -1,4 +1,4 @@
-"""Channel templates rendered from the channel definitions (the twin's CAD), never from files.
+"""Channel templates rendered from the registered channel definitions (the twin's CAD).
 
 A template knows its definition's footprint box (for classification by aspect ratio) and
 renders the silhouette the overhead camera sees of the channel body at any pose: the union of
@@ -15,7 +15,7 @@ from functools import cache
 import cv2
 import numpy as np
 
-from bt_gasket.geometry import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def
+from bt_gasket.geometry import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def, channel_registry
 from bt_gasket.geometry.camera import CameraModel
 
 SHIFT = 4  # fixed-point bits for sub-pixel polygon drawing
@@ -166,5 +166,26 @@ def builtin_templates() -> tuple[Template, ...]:
 
 
 def builtin_template(kind: str) -> Template:
-    """The template of one built-in kind."""
-    return next(t for t in builtin_templates() if t.kind == kind)
+    """The template of one built-in kind (any registered one: see template_of)."""
+    return template_of(kind)
+
+
+_REGISTERED: dict[str, Template] = {}
+
+
+def template_of(kind: str) -> Template:
+    """The template of a registered channel (built once per definition)."""
+    definition = channel_def(kind)
+    cached = _REGISTERED.get(kind)
+    if cached is None or cached.channel is not definition:
+        if kind in CHANNEL_KINDS:
+            cached = next(t for t in builtin_templates() if t.kind == kind)
+        else:
+            cached = make_template(definition)
+        _REGISTERED[kind] = cached
+    return cached
+
+
+def registered_templates() -> tuple[Template, ...]:
+    """The templates of every registered channel, the set perception classifies among."""
+    return tuple(template_of(name) for name in channel_registry.names())

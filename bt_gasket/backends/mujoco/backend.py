@@ -32,7 +32,7 @@ from bt_gasket.backends.mujoco.physics import (  # noqa: F401  (names kept impor
 from bt_gasket.backends.mujoco.sampling import sample_channel_pose, sample_gasket
 from bt_gasket.errors import ConfigError, SimulationDivergedError
 from bt_gasket.evaluation import truth as metrics
-from bt_gasket.geometry.channels import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def
+from bt_gasket.geometry.channels import ChannelDef, Pose2D, channel_def
 from bt_gasket.geometry.workspace import HOME, REACHABLE, WORKSPACE
 
 if TYPE_CHECKING:
@@ -76,13 +76,17 @@ class MujocoBackend:
         record_fps: float = 10.0,
         viewer: bool = False,
     ) -> None:
-        if channel not in CHANNEL_KINDS:
-            raise ConfigError(f"unknown channel {channel!r}; expected one of {list(CHANNEL_KINDS)}")
+        try:  # a registered name or a channel file (the registry reads and registers it)
+            definition = channel_def(channel)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        if definition.gasket_length is not None and "rope.length" not in (overrides or {}):
+            overrides = {**(overrides or {}), "rope.length": definition.gasket_length}
         if grasp not in ("friction", "attach"):
             raise ConfigError(f"unknown grasp mode {grasp!r}; expected 'friction' or 'attach'")
         params = with_overrides(params or TwinParams(), overrides or {})
         self.seed = int(seed)
-        self.channel = channel_def(channel)
+        self.channel = definition
         rng = np.random.default_rng(self.seed)
         if channel_pose is None:
             self.channel_pose = sample_channel_pose(rng, self.channel, REACHABLE)

@@ -7,15 +7,15 @@ import argparse
 from bt_gasket.backends.base import Backend
 from bt_gasket.backends.configs import MujocoConfig
 from bt_gasket.errors import ConfigError
-from bt_gasket.geometry.channels import CHANNEL_KINDS
-
-CHANNELS = CHANNEL_KINDS
+from bt_gasket.geometry.channel_registry import names as channel_names
 
 
 def add_arguments(group: argparse._ArgumentGroup) -> None:
     """Add this backend's flags to `bt-gasket run` (and trials)."""
-    group.add_argument("--channel", choices=CHANNELS, default="straight",
-                       help="which of the paper's channels the twin builds (default: straight)")
+    group.add_argument("--channel", default="straight", metavar="NAME|FILE",
+                       help=f"the channel the twin builds: {', '.join(channel_names())} or a "
+                       "channel file, .yaml or .svg (default: straight; `bt-gasket channels` "
+                       "lists them)")
     group.add_argument("--seed", type=int, default=0,
                        help="scene seed: channel pose and gasket drop (default: 0)")
     group.add_argument("--viewer", action="store_true",
@@ -64,3 +64,14 @@ def create(args: argparse.Namespace) -> Backend:
     from bt_gasket.backends.factory import make_backend
 
     return make_backend(config_from_args(args))
+
+
+def __getattr__(name: str) -> object:
+    if name == "CHANNELS":  # the channel registry lists them now (user files included)
+        import warnings
+
+        warnings.warn("bt_gasket.backends.mujoco.options.CHANNELS is deprecated; use "
+                      "bt_gasket.geometry.channel_registry.names()", DeprecationWarning,
+                      stacklevel=2)
+        return channel_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
