@@ -1,6 +1,6 @@
 # Binary search insertion (the paper's section "3 Insertion Algorithms") with perceive-act-verify
 # at every step, local and global recovery, and corner guarding on the trapezoid.
-# bt-gasket run trees/binary.yaml --channel straight|curved|trapezoid --seed N
+# bt-gasket run trees/binary.yaml --channel straight|curved|trapezoid|FILE --seed N
 version: 1
 include: [common.yaml]
 root:
@@ -14,7 +14,7 @@ root:
             - sequence:
                 name: closed channel
                 children:
-                  - channel_is: {kind: trapezoid}
+                  - channel_is: {closed: true}
                   - plan: {strategy: binary, corner_guard: true}
             - plan: {strategy: binary}
       - run_plan: {}

@@ -1,4 +1,4 @@
-"""Plans for a closed channel of straight sides (the trapezoid), planned side by side.
+"""Plans for a closed channel of any number of sides (the trapezoid, any polygon), side by side.
 
 Each side is planned as a straight channel (`segment` is the side, `channel_s` the fraction
 within it); gasket fractions follow the perimeter, so the gasket wraps the whole channel.
@@ -57,7 +57,7 @@ def plan_closed(
     depth: float = CLOSED_DEPTH,
     corner_guard: bool = False,
 ) -> InsertionPlan:
-    """The plan for a closed channel of straight sides (the trapezoid), side by side.
+    """The plan for a closed channel of 3 or more sides (the trapezoid, any polygon), side by side.
 
     unidirectional: sides in perimeter order from corner 0 with the gasket's end 0 there;
     per side pick-place from its start to its end (the long side at depth/2 spacing, as the
@@ -86,7 +86,8 @@ def plan_closed(
     short_side = order[-1]
     for side in order:
         places, presses, slides = _side_steps(strategy, side, long_side, short_side, n_levels,
-                                              first=not done)
+                                              first=not done,
+                                              start_placed=(side - 1) % n_sides in done)
         for s, end in places:
             if strategy == "unidirectional":
                 g = sides.u(side, s) - sides.u(long_side, 0.0)
@@ -106,9 +107,14 @@ def plan_closed(
 
 
 def _side_steps(
-    strategy: Strategy, side: int, long_side: int, short_side: int, levels: int, first: bool
+    strategy: Strategy, side: int, long_side: int, short_side: int, levels: int, first: bool,
+    start_placed: bool = False,
 ) -> tuple[list[tuple[float, int | None]], list[float], list[tuple[float, float]]]:
-    """(placements as (s, gasket end or None), presses, slides) for one side."""
+    """(placements as (s, gasket end or None), presses, slides) for one side.
+
+    `start_placed`: the side ending at this side's s=0 corner is done, so that corner is
+    already placed (binary_plus then places the far one, s=1; else s=0).
+    """
     if strategy == "unidirectional":
         n = 2 ** (levels + 1) if side == long_side else 2**levels
         start = 0 if first else 1
@@ -131,7 +137,7 @@ def _side_steps(
         places = [(s, None) for s in quarter] + [(0.5, 1), (0.5, 0)]
         return places, sorted([*quarter, 0.5]), [(0.5, 0.0), (0.5, 1.0)]
     # a medium side: its middle, then its corner that is not placed yet (the far one)
-    far = 1.0 if side == (long_side + 1) % 4 else 0.0
+    far = 1.0 if start_placed else 0.0
     pts = [0.5, far]
     slide = (0.0, 1.0) if far == 1.0 else (1.0, 0.0)
     return [(s, None) for s in pts], sorted(pts), [slide]
