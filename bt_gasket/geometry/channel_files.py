@@ -389,9 +389,10 @@ def _first_line(exc: Exception) -> str:
 def _line_of(data: Any, loc: tuple[Any, ...], default: int) -> int:
     """The line of the value at a pydantic error location, walking the marked YAML values."""
     line, node = default, data
-    for key in loc:
+    for n, key in enumerate(loc):
         if isinstance(node, dict) and key in node:
-            marks = getattr(node, "value_marks", {})
+            # the key's own line for the last key (an unknown key), else its value's
+            marks = getattr(node, "key_marks" if n == len(loc) - 1 else "value_marks", {})
             if key in marks:
                 line = marks[key].line
             node = node[key]
