@@ -11,6 +11,7 @@ compiler's error; pydantic checks the fields.
 from __future__ import annotations
 
 import itertools
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any, Literal
@@ -227,7 +228,7 @@ def build_channel(spec: ChannelFile, source: str = "",
     if 0 < tightest < body / 2:
         raise ValueError(f"the tightest bend, radius {tightest * 1000:.1f} mm, is under half "
                          f"the body width ({body * 500:.1f} mm): its inner wall would fold")
-    return ChannelDef(
+    definition = ChannelDef(
         kind=spec.name,
         vertices=vertices,
         closed=spec.closed,
@@ -240,6 +241,9 @@ def build_channel(spec: ChannelFile, source: str = "",
         source=source,
         gasket_length=lengths["gasket_length"],
     )
+    if definition.gasket_length is None:  # the gasket is cut to the channel's length
+        definition = dataclasses.replace(definition, gasket_length=definition.length)
+    return definition
 
 
 def _walk(segments: list[Segment], unit: float, closed: bool) -> np.ndarray:
@@ -404,3 +408,38 @@ def _line_of(data: Any, loc: tuple[Any, ...], default: int) -> int:
         else:
             break
     return line
+
+
+def random_channel(rng: np.random.Generator, name: str, closed: bool, sides: int = 4,
+                   length: float = 26.5 * INCH) -> ChannelDef:
+    """A random definition of about `length`: an open path of mixed arcs and lines, or a
+    closed polygon of `sides` sides with filleted corners (benches and tests draw these)."""
+    for _ in range(100):
+        if closed:
+            angles = np.sort(2 * math.pi * (np.arange(sides) + rng.uniform(-0.25, 0.25, sides))
+                             / sides)
+            radii = rng.uniform(0.85, 1.15, sides)
+            pts = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
+            ring = np.vstack([pts, pts[:1]])
+            pts *= length / float(cumulative_length(ring)[-1])
+            spec = ChannelFile(name=name, closed=True, centreline=Centreline(
+                points=[tuple(p) for p in pts], fillet=float(rng.uniform(0.02, 0.03))))
+        else:
+            segs: list[Segment] = [Segment(line=float(rng.uniform(0.05, 0.12)))]
+            for _ in range(int(rng.integers(2, 4))):
+                sign = 1 if rng.random() < 0.5 else -1
+                segs.append(Segment(arc=Arc(radius=float(rng.uniform(0.15, 0.4)),
+                                            angle=sign * float(rng.uniform(20, 50)))))
+                if rng.random() < 0.5:
+                    segs.append(Segment(line=float(rng.uniform(0.03, 0.1))))
+            probe = _walk(segs, 1.0, False)
+            extra = length - float(cumulative_length(probe)[-1])
+            if extra < 0.03:
+                continue
+            segs.append(Segment(line=extra))
+            spec = ChannelFile(name=name, closed=False, centreline=Centreline(segments=segs))
+        try:
+            return build_channel(spec, source=f"random:{name}")
+        except ValueError:
+            continue
+    raise ValueError(f"no random {'closed' if closed else 'open'} channel drawn for {name}")

@@ -1,0 +1,64 @@
+"""Perception of channels the project does not ship: random definitions rendered by the twin.
+
+Open paths of mixed arcs and closed polygons of 3 to 6 filleted sides are drawn from random
+definitions, registered, built by the twin and rendered by its overhead camera; perception
+must classify each among the whole registered set and locate it within 3 mm and 1 degree, and
+refuse, naming why, when the shape in view is not among the templates it is given.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.errors import PerceptionError
+from bt_gasket.geometry import channel_registry as registry
+from bt_gasket.geometry.channel_files import random_channel
+from bt_gasket.perception import detect_channel, perceive_scene
+from bt_gasket.perception.templates import template_of
+
+pytestmark = pytest.mark.twin
+SHAPES = [("open_a", False, 0), ("open_b", False, 0), ("tri", True, 3), ("quad", True, 4),
+          ("penta", True, 5), ("hexa", True, 6)]
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    """Each generated shape registered (all at once: classification sees every one) and its
+    overhead frame and truth, from a twin that builds the definition."""
+    registry._reset()
+    rng = np.random.default_rng(18)
+    defs = [registry.register(random_channel(rng, name, closed, n))
+            for name, closed, n in SHAPES]
+    out = {}
+    for seed, d in enumerate(defs):
+        with MujocoBackend(d.kind, seed=seed, settle=False) as twin:
+            out[d.kind] = (twin.capture("overhead"), twin.truth())
+    yield out
+    registry._reset()
+
+
+@pytest.mark.parametrize("name", [s[0] for s in SHAPES])
+def test_generated_shapes_are_classified_and_located(scenes, name: str) -> None:
+    frame, truth = scenes[name]
+    assert truth.channel.kind == name
+    result = perceive_scene(frame, what="channel")
+    assert result.errors == ()
+    est = result.channel.estimate
+    assert est.kind == name  # among the built-in three and all six generated shapes
+    assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.003
+    assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1.0
+    if truth.channel.closed:
+        assert len(est.corners) == len(truth.channel.corners)
+        true_corners = truth.channel.point_at(np.array(truth.channel.corner_fractions()),
+                                              truth.pose)
+        assert np.linalg.norm(est.corners - true_corners, axis=1).max() < 0.004
+
+
+def test_a_shape_outside_the_templates_is_refused_with_the_reason(scenes) -> None:
+    frame, _ = scenes["penta"]
+    with pytest.raises(PerceptionError, match="no channel matched a template"):
+        detect_channel(frame, templates=[template_of("straight"), template_of("open_a")])
