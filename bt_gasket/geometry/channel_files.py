@@ -10,8 +10,8 @@ compiler's error; pydantic checks the fields.
 
 from __future__ import annotations
 
-import itertools
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 from typing import Any, Literal
