@@ -7,6 +7,10 @@ a distractor object composited on the table, and the gripper in view (moved over
 in the twin, then rendered); and, harder than the issue asks, a black box pressed against
 the channel body, dark on dark. The default HSV path is compared with the paper's Canny edge
 path, and the default model centreline with the paper's template skeleton, on the clean set.
+`--channel NAME|FILE` (repeatable) benches those channels instead of the built-in three.
+`shapes` reports the same figures on channels generated from random definitions (open paths
+of mixed arcs, closed polygons of 3-6 filleted sides), registered beside the built-ins so
+classification chooses among all of them; -n // 10 scenes each (at least 1), not cached.
 
 Renders are cached under results/perception_cache/ (keyed by the twin's source), so a rerun
 costs perception only. Timing is wall and CPU time of one `perceive_scene` (channel and
@@ -30,7 +34,7 @@ import numpy as np
 from bt_gasket.backends.base import CameraModel, Frame
 from bt_gasket.geometry import CHANNEL_KINDS, GasketSpec, Pose2D, channel_def
 from bt_gasket.perception import perceive_scene
-from bt_gasket.perception.templates import fill_prism
+from bt_gasket.perception.templates import fill_prism, template_of
 
 CACHE = Path("results") / "perception_cache"
 GOALS = {"classification": 1.0, "position_mm": 3.0, "yaw_deg": 1.0, "gasket_mean_mm": 3.0,
@@ -42,7 +46,7 @@ DISTRACTOR_COLOURS = ((18, 18, 20), (190, 35, 30), (35, 70, 190), (225, 200, 40)
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     n = args.n or (10 if args.quick else 100)
-    scenes, skipped = _scenes(n, int(args.seed))
+    scenes, skipped = _scenes(n, int(args.seed), _channels(args))
     rng = np.random.default_rng(int(args.seed) + 7)
     conditions: dict[str, Callable[[Scene], Frame]] = {
         "clean": lambda s: s.frame,
@@ -67,6 +71,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     figures["edges"] = {"clean": _evaluate(scenes, conditions["clean"], None, method="edges")}
     figures["skeleton_centreline"] = {
         "clean": _evaluate(scenes, conditions["clean"], None, centreline="skeleton")}
+    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed))
     wall = np.array([t[0] for t in timings])
     cpu = np.array([t[1] for t in timings])
     figures["ms_per_frame"] = {
@@ -105,19 +110,50 @@ def _twin_signature() -> str:
     return digest.hexdigest()[:12]
 
 
-def _scenes(n: int, seed: int) -> tuple[list[Scene], int]:
+def _channels(args: argparse.Namespace) -> list[str]:
+    from bt_gasket.errors import ConfigError
+    from bt_gasket.geometry.channel_registry import get
+
+    try:
+        return [get(c).kind for c in getattr(args, "channel", None) or []] or list(CHANNEL_KINDS)
+    except ValueError as exc:
+        raise ConfigError(f"--channel: {exc}") from None
+
+
+SHAPES = (("gen_open_a", False, 0), ("gen_open_b", False, 0), ("gen_tri", True, 3),
+          ("gen_quad", True, 4), ("gen_penta", True, 5), ("gen_hexa", True, 6))
+
+
+def _shapes(n: int, seed: int) -> dict[str, Any]:
+    """The clean figures per generated shape (definitions drawn from the seed)."""
+    from bt_gasket.geometry import channel_registry
+    from bt_gasket.geometry.channel_files import random_channel
+
+    rng = np.random.default_rng(seed + 18)
+    names = []
+    for name, closed, sides in SHAPES:
+        if name not in channel_registry.names():
+            channel_registry.register(random_channel(rng, name, closed, sides))
+        names.append(name)
+    scenes, _ = _scenes(n, seed, names, cache=False)
+    return _evaluate(scenes, lambda s: s.frame, None)
+
+
+def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_KINDS,
+            cache: bool = True) -> tuple[list[Scene], int]:
     from bt_gasket.errors import SimulationDivergedError
 
     folder = CACHE / _twin_signature()
     folder.mkdir(parents=True, exist_ok=True)
     out: list[Scene] = []
     skipped = 0
-    for k, kind in enumerate(CHANNEL_KINDS):
+    for k, kind in enumerate(channels):
+        keep = cache and kind in CHANNEL_KINDS  # a user file may change under the same name
         s = seed + 100_000 * k
         got = 0
         while got < n:
             path = folder / f"{kind}_{s}.npz"
-            if path.exists():
+            if keep and path.exists():
                 data = dict(np.load(path))
             else:
                 try:
@@ -126,7 +162,8 @@ def _scenes(n: int, seed: int) -> tuple[list[Scene], int]:
                     skipped += 1
                     s += 1
                     continue
-                np.savez_compressed(path, **data)
+                if keep:
+                    np.savez_compressed(path, **data)
             out.append(Scene(kind, s, data))
             got += 1
             s += 1
@@ -237,7 +274,7 @@ def _distance_to(points: np.ndarray, line: np.ndarray) -> np.ndarray:
 
 def _evaluate(scenes: list[Scene], make: Callable[[Scene], Frame],
               timings: list[tuple[float, float]] | None, **options: Any) -> dict[str, Any]:
-    rows: dict[str, list[dict[str, Any]]] = {kind: [] for kind in CHANNEL_KINDS}
+    rows: dict[str, list[dict[str, Any]]] = {s.kind: [] for s in scenes}
     for scene in scenes:
         frame = make(scene)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -259,7 +296,7 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
         est = result.channel.estimate
         row["kind_ok"] = est.kind == scene.kind
         if row["kind_ok"]:
-            period = math.pi if scene.kind == "straight" else 2 * math.pi
+            period = math.pi if template_of(scene.kind).half_turn_symmetric else 2 * math.pi
             row["position_mm"] = 1000 * math.hypot(est.pose.x - scene.pose.x,
                                                    est.pose.y - scene.pose.y)
             row["yaw_deg"] = math.degrees(abs(math.remainder(est.pose.yaw - scene.pose.yaw,
