@@ -135,8 +135,12 @@ def _shapes(n: int, seed: int) -> dict[str, Any]:
         if name not in channel_registry.names():
             channel_registry.register(random_channel(rng, name, closed, sides))
         names.append(name)
-    scenes, _ = _scenes(n, seed, names, cache=False)
-    return _evaluate(scenes, lambda s: s.frame, None)
+    try:
+        scenes, _ = _scenes(n, seed, names, cache=False)
+        return _evaluate(scenes, lambda s: s.frame, None)
+    finally:
+        for name in names:
+            channel_registry.unregister(name)
 
 
 def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_KINDS,

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 from bt_gasket.errors import ConfigError
-from bt_gasket.geometry.channel_registry import names as channel_names
+from bt_gasket.geometry.channels import CHANNEL_KINDS
 
 TREE_DIR = Path(__file__).resolve().parents[2] / "trees"
 PREFERRED = ("binary_plus.yaml", "binary.yaml",
@@ -34,12 +34,12 @@ def bench_tree() -> Path:
 
 
 def _channels(args: argparse.Namespace) -> list[str]:
-    """`bench --channel NAME|FILE` (repeatable), else every registered channel."""
+    """`bench --channel NAME|FILE` (repeatable), else the paper's three."""
     from bt_gasket.geometry.channel_registry import get
 
     given = getattr(args, "channel", None) or []
     try:
-        return [get(c).kind for c in given] if given else list(channel_names())
+        return [get(c).kind for c in given] if given else list(CHANNEL_KINDS)
     except ValueError as exc:
         raise ConfigError(f"--channel: {exc}") from None
 

@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-n", type=at_least(1), default=None, help="repetitions / scenes / trials")
     p.add_argument("--channel", action="append", metavar="NAME|FILE", default=[],
                    help="the channels the perception and trials suites use (repeatable; "
-                   "default: every registered channel)")
+                   "default: the built-in three)")
     p.set_defaults(func=main)
 
 

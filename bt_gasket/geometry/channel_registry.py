@@ -23,6 +23,7 @@ __all__ = [
     "register",
     "register_file",
     "resolve",
+    "unregister",
     "version",
 ]
 
@@ -92,6 +93,13 @@ def register(definition: ChannelDef) -> ChannelDef:
     _user[name] = definition
     _version += 1
     return definition
+
+
+def unregister(name: str) -> None:
+    """Forget a user channel (a bench's generated shapes when it is done)."""
+    global _version
+    if _user.pop(name, None) is not None:
+        _version += 1
 
 
 def register_file(path: str | Path, export: bool = True) -> ChannelDef:
