@@ -20,6 +20,7 @@ from bt_gasket.geometry.channels import CHANNEL_KINDS
 TREE_DIR = Path(__file__).resolve().parents[2] / "trees"
 PREFERRED = ("binary_plus.yaml", "binary.yaml",
              "unidirectional.yaml")
+CHANNELS = CHANNEL_KINDS  # the default; `bench trials --channel NAME|FILE` picks others
 
 
 def bench_tree() -> Path:

@@ -109,7 +109,7 @@ def parse_channels(values: list[str] | None) -> list[str]:
     A channel file is registered (and exported to the workers) and named by its `name:`.
     """
     from bt_gasket.errors import ConfigError
-    from bt_gasket.geometry.channel_registry import get
+    from bt_gasket.geometry.channel_registry import get, is_channel_file
     from bt_gasket.geometry.channel_registry import names as registered
 
     names: list[str] = []
@@ -118,6 +118,10 @@ def parse_channels(values: list[str] | None) -> list[str]:
             if name == "all":
                 names.extend(CHANNEL_CHOICES)
                 continue
+            if name not in registered() and not is_channel_file(name):
+                raise ConfigError(f"--channel {name!r}: expected one of "
+                                  f"{', '.join(registered())} or all, or a channel file "
+                                  "(.yaml, .svg)")
             try:
                 names.append(get(name).kind)
             except ValueError as exc:
