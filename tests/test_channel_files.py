@@ -148,7 +148,7 @@ def test_channels_command_lists_checks_and_draws(tmp_path: Path,
 def test_unknown_channel_names_the_registered_ones(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", str(ROOT / "trees" / "binary_plus.yaml"), "--channel", "oval"]) == 2
     err = capsys.readouterr().err
-    assert "unknown channel 'oval'" in err and "trapezoid" in err
+    assert "--channel 'oval': unknown channel" in err and "trapezoid" in err
     assert main(["perceive", "--twin", "nope.yaml"]) == 2
     assert "no such channel file" in capsys.readouterr().err
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 Channel = str  # a registered channel name or a channel file (the channel registry checks it)
 
@@ -35,6 +35,16 @@ class MujocoConfig(BaseModel):
     record: str | None = None  # a video, FILE.mp4 or FILE.gif
     record_fps: float = Field(10.0, gt=0)
     viewer: bool = False
+
+    @field_validator("channel")
+    @classmethod
+    def _known_channel(cls, value: str) -> str:
+        from bt_gasket.geometry.channel_registry import is_channel_file, names
+
+        if value not in names() and not is_channel_file(value):
+            raise ValueError(f"unknown channel {value!r}; expected one of {list(names())} or "
+                             "a channel file (.yaml or .svg)")
+        return value
 
     def backend_kwargs(self) -> dict[str, Any]:
         """MujocoBackend's keyword arguments."""

@@ -7,6 +7,7 @@ import argparse
 from bt_gasket.backends.base import Backend
 from bt_gasket.backends.configs import MujocoConfig
 from bt_gasket.errors import ConfigError
+from bt_gasket.geometry.channel_registry import is_channel_file
 from bt_gasket.geometry.channel_registry import names as channel_names
 
 
@@ -49,8 +50,12 @@ def parse_overrides(items: list[str]) -> dict[str, float]:
 def config_from_args(args: argparse.Namespace) -> MujocoConfig:
     """The MujocoConfig the flags describe (a bad --twin-param is a one-line ConfigError)."""
     overrides = parse_overrides(list(getattr(args, "twin_param", []) or []))
+    channel = getattr(args, "channel", "straight")
+    if channel not in channel_names() and not is_channel_file(channel):
+        raise ConfigError(f"--channel {channel!r}: unknown channel; expected one of "
+                          f"{', '.join(channel_names())} or a channel file (.yaml or .svg)")
     return MujocoConfig(
-        channel=getattr(args, "channel", "straight"),
+        channel=channel,
         seed=getattr(args, "seed", 0),
         overrides=overrides,
         grasp=getattr(args, "grasp", "friction"),
