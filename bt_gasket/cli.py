@@ -31,6 +31,7 @@ COMMANDS = (
     "table",
     "bench",
     "trees",
+    "channels",
 )
 
 
