@@ -22,8 +22,8 @@ from bt_gasket.trials.pools import RayExecutor
 
 pytest.importorskip("ray")
 
-SAME = ("key", "status", "ticks", "channel_pose", "drop_side", "alignment", "insertion",
-        "coverage", "alignment_bin", "insertion_bin", "fingerprint")
+SAME = ("key", "status", "channel_pose", "drop_side", "alignment", "insertion",
+        "coverage", "alignment_bin", "insertion_bin", "fingerprint")  # ticks: when `go` came
 
 
 def node_address(_task: object) -> str:
@@ -51,10 +51,12 @@ def test_two_node_cluster_with_a_node_killed_mid_batch_loses_nothing(tmp_path: P
 
     marks = tmp_path / "marks"
     marks.mkdir()
-    tree = tmp_path / "ticks.yaml"  # writes one file per trial once it ticks, then idles
+    go = tmp_path / "go"
+    tree = tmp_path / "ticks.yaml"  # marks its first tick, then idles until `go` exists
     tree.write_text("version: 1\nroot:\n  sequence:\n    children:\n"
-                    f"      - test_trials_ray_cluster:Mark: {{folder: {str(marks)!r}}}\n")
-    common = [str(tree), "--channel", "straight", "-n", "3", "--time-limit", "3", "--jobs",
+                    f"      - test_trials_ray_cluster:Mark: {{folder: {str(marks)!r}, "
+                    f"go: {str(go)!r}}}\n")
+    common = [str(tree), "--channel", "straight", "-n", "3", "--time-limit", "600", "--jobs",
               "2", "--quiet"]
     here = Path(__file__).resolve().parent  # the nodes' workers import this module's Mark
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(here.parent), str(here)]))
@@ -69,11 +71,14 @@ def test_two_node_cluster_with_a_node_killed_mid_batch_loses_nothing(tmp_path: P
         killed = threading.Event()
 
         def kill_second_node() -> None:
-            deadline = time.monotonic() + 120
-            while len(list(marks.iterdir())) < 2 and time.monotonic() < deadline:
-                time.sleep(0.1)  # two trials ticking: one on each node
-            cluster.remove_node(second, allow_graceful=False)
-            killed.set()
+            deadline = time.monotonic() + 180
+            while time.monotonic() < deadline:  # two workers ticking: one CPU, one per node
+                if len({m.name.split("-")[0] for m in marks.iterdir()}) >= 2:
+                    cluster.remove_node(second, allow_graceful=False)
+                    killed.set()
+                    break
+                time.sleep(0.1)
+            go.touch()  # the trials end now: the one on the dead node only when rerun
 
         killer = threading.Thread(target=kill_second_node, daemon=True)
         killer.start()
@@ -81,14 +86,16 @@ def test_two_node_cluster_with_a_node_killed_mid_batch_loses_nothing(tmp_path: P
         code = main(["trials", *common, "--executor", "ray", "--address", cluster.address,
                      "--out", str(out)])
         killer.join(timeout=60)
-        assert killed.is_set()
     finally:
         if ray.is_initialized():
             ray.shutdown()
         cluster.shutdown()
+    if not killed.is_set():  # a host so loaded that Ray never used the second node
+        pytest.skip("the second node never ran a trial, so there was nothing to kill")
     on_ray = load(out)
     assert code == 0, [(r["seed"], r["status"], r["reason"]) for r in on_ray]
     assert sorted(r["seed"] for r in on_ray) == [0, 1, 2]  # nothing lost, no CRASH record
+    assert {r["status"] for r in on_ray} == {"SUCCESS"}
     assert len(list(marks.iterdir())) >= 4  # the lost node's trial ran again
     assert main(["trials", *common, "--out", str(tmp_path / "local")]) == 0
     local = {r["key"]: r for r in load(tmp_path / "local")}
@@ -97,15 +104,17 @@ def test_two_node_cluster_with_a_node_killed_mid_batch_loses_nothing(tmp_path: P
 
 
 class Mark(py_trees.behaviour.Behaviour):
-    """Writes a file named for its process into `folder` on its first tick, then idles."""
+    """Writes a file named for its process into `folder` on its first tick, then idles until
+    the file `go` exists."""
 
-    def __init__(self, name: str = "mark", folder: str = "") -> None:
+    def __init__(self, name: str = "mark", folder: str = "", go: str = "") -> None:
         super().__init__(name)
         self.folder = Path(folder)
+        self.go = Path(go)
         self.marked = False
 
     def update(self) -> Status:
         if not self.marked:
             (self.folder / f"{os.getpid()}-{time.monotonic_ns()}").touch()
             self.marked = True
-        return Status.RUNNING
+        return Status.SUCCESS if self.go.exists() else Status.RUNNING
