@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import threading
 import time
 from pathlib import Path
@@ -90,6 +91,7 @@ def test_two_node_cluster_with_a_node_killed_mid_batch_loses_nothing(tmp_path: P
         if ray.is_initialized():
             ray.shutdown()
         cluster.shutdown()
+        shutil.rmtree(temp, ignore_errors=True)
     if not killed.is_set():  # a host so loaded that Ray never used the second node
         pytest.skip("the second node never ran a trial, so there was nothing to kill")
     on_ray = load(out)
