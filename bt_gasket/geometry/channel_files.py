@@ -5,7 +5,9 @@ turtle), `points` (a polyline, with an optional `fillet` radius rounding its ver
 SVG path (`svg:` path data or `svg_file:`). The cross-section is the groove's width and depth,
 the rim height and the body width. Corners are not written: they come from the geometry
 (ChannelDef.bends). Errors name FILE:LINE of the offending value, so a typo reads like a
-compiler's error; pydantic checks the fields.
+compiler's error; pydantic checks the fields. The line-marking YAML reader is the tree
+language's own (bt_gasket.tree.source, which imports nothing above errors): the one upward
+import of geometry, imported lazily, so both kinds of file report errors the same way.
 """
 
 from __future__ import annotations
