@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 from py_trees.common import Status
 
@@ -44,6 +44,7 @@ __all__ = [
     "Pose",
     "PressUntil",
     "Release",
+    "Servo",
     "Slide",
     "Status",
     "ToolSpec",
@@ -52,6 +53,7 @@ __all__ = [
     "check_limit",
     "check_point",
     "check_release",
+    "check_servo",
 ]
 
 
@@ -110,7 +112,26 @@ class Home:
     speed: float = 0.25
 
 
-Motion = MoveTo | Grasp | Release | PressUntil | Slide | Home
+@dataclass(frozen=True)
+class Servo:
+    """Follow a stream of pose targets, one per period s (what a learned policy commands).
+
+    The tool moves toward target i during [i * period, (i + 1) * period) at most at speed
+    (m/s; yaw at the backend's turn rate) and holds the last one at the end; jaws[i], when
+    given, is the jaw gap to set with target i (CLOSE_BELOW or less closes them on the rope).
+    A contact force over force_n stops it with FAILURE, as every other motion's cap does.
+    """
+
+    poses: tuple[Pose, ...]
+    period: float = 0.1
+    speed: float = 0.1
+    jaws: tuple[float, ...] = ()
+    force_n: float = 60.0
+
+    CLOSE_BELOW: ClassVar[float] = 0.004  # m: a jaw command this narrow means "grasp"
+
+
+Motion = MoveTo | Grasp | Release | PressUntil | Slide | Home | Servo
 
 
 @runtime_checkable
@@ -241,6 +262,27 @@ def check_release(tool: ToolSpec, width: float | None) -> None:
     if width is not None and not 0.0 <= width <= tool.jaw_stroke:
         raise SafetyLimitError(f"Release width {width} m is outside [0, {tool.jaw_stroke}] m "
                                f"({tool.setting('jaw_stroke')})")
+
+
+def check_servo(tool: ToolSpec, box: Workspace, motion: Servo) -> None:
+    """Refuse a servo stream with no targets, a bad period, a target that is not finite or
+    lies outside the box, a jaw gap outside the stroke, or a speed or force over the caps."""
+    if not motion.poses:
+        raise SafetyLimitError("a Servo needs at least one pose target")
+    check_limit("servo period", motion.period, 1.0, "s", "Servo.period")
+    check_cap(tool, "servo speed", motion.speed, "max_speed", "m/s")
+    check_cap(tool, "servo force", motion.force_n, "max_force_n", "N")
+    if motion.jaws and len(motion.jaws) != len(motion.poses):
+        raise SafetyLimitError(f"a Servo has {len(motion.poses)} poses but {len(motion.jaws)} "
+                               "jaw commands; give one per pose or none")
+    for i, p in enumerate(motion.poses):
+        if not math.isfinite(p.yaw):
+            raise SafetyLimitError(f"servo target {i} yaw {p.yaw} is not a finite angle")
+        check_point(box, p.x, p.y, p.z, f"servo target {i}")
+    for width in motion.jaws:
+        if not (math.isfinite(width) and 0.0 <= width <= tool.jaw_stroke):
+            raise SafetyLimitError(f"servo jaw gap {width} m is outside [0, {tool.jaw_stroke}] m "
+                                   f"({tool.setting('jaw_stroke')})")
 
 
 class MotionHandleBase:

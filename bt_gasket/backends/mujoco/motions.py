@@ -23,11 +23,13 @@ from bt_gasket.backends.base import (
     MoveTo,
     PressUntil,
     Release,
+    Servo,
     Slide,
     ToolSpec,
     check_cap,
     check_point,
     check_release,
+    check_servo,
 )
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.frames import wrap_angle as _wrap
@@ -292,6 +294,50 @@ class SlideControl(Controller):
             self.fail(reason)
 
 
+class ServoControl(Controller):
+    """Track one pose target per period at capped speed and turn rate; set the jaws with it."""
+
+    def __init__(self, physics: TwinPhysics, motion: Servo) -> None:
+        super().__init__(physics, "servo")
+        self.motion = motion
+        self.pos, self.yaw = physics.tool.commanded(physics.data)
+        self.index = -1
+
+    def control(self, physics: TwinPhysics) -> None:
+        m = self.motion
+        i = min(int(self.elapsed / m.period + 1e-9), len(m.poses) - 1)
+        if i != self.index and m.jaws:
+            self._set_jaws(physics, m.jaws[i])
+        self.index = i
+        target = m.poses[i]
+        delta = target.position - self.pos
+        dist = float(np.linalg.norm(delta))
+        step = m.speed * physics.dt
+        self.pos = target.position.copy() if dist <= step else self.pos + delta * (step / dist)
+        dyaw = _wrap(target.yaw - self.yaw)
+        self.yaw += float(np.clip(dyaw, -YAW_RATE * physics.dt, YAW_RATE * physics.dt))
+        physics.tool.command(physics.data, self.pos, self.yaw)
+        if physics.tool_force_exceeds(m.force_n):
+            here = physics.tool.position(physics.data)
+            physics.tool.command(physics.data, here, physics.tool.yaw(physics.data))
+            self.fail(f"servo stopped: contact force {physics.tcp_force():.0f} N over "
+                      f"{m.force_n:.0f} N at target {i}")
+            return
+        if self.elapsed + physics.dt >= m.period * len(m.poses) - 1e-9:
+            err = float(np.linalg.norm(physics.tool.position(physics.data) - target.position))
+            self.succeed(f"servoed {len(m.poses)} targets, {err * 1000:.1f} mm off the last",
+                         tracking_error=err)
+
+    def _set_jaws(self, physics: TwinPhysics, width: float) -> None:
+        tool = physics.tool
+        if width <= Servo.CLOSE_BELOW:
+            tool.set_jaws(physics.data, tool.close_target())
+            return
+        if width > tool.gap(physics.data) + 1e-3:
+            physics.detach()  # opening lets go of an attached rope, as Release does
+        tool.set_jaws(physics.data, width / 2)
+
+
 def make_controller(physics: TwinPhysics, motion: Motion) -> Controller:
     """The controller for a motion, after checking it against the workspace and the caps."""
     ws = physics.workspace
@@ -333,4 +379,7 @@ def make_controller(physics: TwinPhysics, motion: Motion) -> Controller:
         for x, y in motion.path:
             check_point(ws, x, y, pos[2], "slide point")
         return SlideControl(physics, motion)
+    if isinstance(motion, Servo):
+        check_servo(tool, ws, motion)
+        return ServoControl(physics, motion)
     raise SafetyLimitError(f"the twin cannot run motion {type(motion).__name__}")

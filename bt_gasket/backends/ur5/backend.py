@@ -24,6 +24,7 @@ from bt_gasket.backends.base import (
     Pose,
     PressUntil,
     Release,
+    Servo,
     Slide,
     ToolSpec,
 )
@@ -44,6 +45,7 @@ from bt_gasket.backends.ur5.motions import (
     MoveHome,
     MoveLinear,
     PressDown,
+    ServoStream,
     SlideForce,
     UrMotion,
 )
@@ -260,6 +262,14 @@ class UR5Backend:
             for i, (x, y) in enumerate(motion.path):
                 self._target(f"Slide path point {i}", x, y, here.z)
             return SlideForce(ctx, list(motion.path), motion.down_force_n, motion.speed)
+        if isinstance(motion, Servo):
+            self.safety.servo(motion, self.tool)
+            for i, p in enumerate(motion.poses):
+                self._target(f"Servo target {i}", p.x, p.y, p.z)
+            targets = [self.frames.to_base(Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw)))
+                       for p in motion.poses]
+            return ServoStream(ctx, targets, motion.period, motion.speed, motion.jaws,
+                               motion.force_n, Servo.CLOSE_BELOW)
         if isinstance(motion, Grasp):
             self.safety.grasp(motion)
             return GripperMove(ctx, 0.0, motion.force_n, grasp=True)

@@ -324,6 +324,67 @@ class SlideForce(UrMotion):
         self.feedback = f"{force:.1f} N, {error * 1000:.0f} mm to go"
 
 
+class ServoStream(UrMotion):
+    """servoL toward one pose target per period, each control step at most speed * step away.
+
+    The client caps the step (the robot's servoL would otherwise jump to the target at its own
+    gains), watches the force against the motion's cap, and sets the jaws with each target.
+    It ends with servoStop at the end of the stream, on a cancel or on a fault.
+    """
+
+    label = "Servo"
+
+    def __init__(self, ctx: MotionContext, targets: list[list[float]], period: float,
+                 speed: float, jaws: tuple[float, ...], force_n: float,
+                 close_below: float) -> None:
+        super().__init__(ctx)
+        self.targets = targets
+        self.period = period
+        self.speed = speed
+        self.jaws = jaws
+        self.force_n = force_n
+        self.close_below = close_below
+        self.command = list(ctx.link.pose())
+        self.index = -1
+
+    def begin(self) -> None:
+        self.feedback = f"servoing {len(self.targets)} targets"
+
+    def halt(self) -> None:
+        self.link.try_cmd("servoStop")
+
+    def step(self) -> None:
+        cfg = self.ctx.config
+        force = self.link.force()
+        if force > self.force_n:
+            self.fail(f"force {force:.1f} N over the servo cap {self.force_n:g} N")
+            return
+        i = min(int(self.elapsed() / self.period + 1e-9), len(self.targets) - 1)
+        if i != self.index and self.jaws and self.ctx.gripper is not None:
+            width = self.jaws[i]
+            grasp = width <= self.close_below
+            self.ctx.gripper.command(0.0 if grasp else width, self.force_n if grasp else 0.0,
+                                     grasp)
+        self.index = i
+        target = self.targets[i]
+        dt = cfg.press.control_period_s
+        delta = np.subtract(target[:3], self.command[:3])
+        dist = float(np.linalg.norm(delta))
+        reach = self.speed * dt
+        if dist > reach:
+            delta = delta * (reach / dist)
+        self.command = [*(np.add(self.command[:3], delta).tolist()), *target[3:6]]
+        if self.elapsed() >= self.period * len(self.targets):
+            self.link.cmd("servoStop")
+            error = math.dist(self.link.pose()[:3], target[:3])
+            self.succeed(f"servoed {len(self.targets)} targets, {error * 1000:.1f} mm off the "
+                         "last", tracking_error=error)
+            return
+        self.link.cmd("servoL", list(self.command), 0.0, 0.0, dt, cfg.press.servo_lookahead_s,
+                      cfg.press.servo_gain)
+        self.feedback = f"target {i + 1}/{len(self.targets)}, {force:.1f} N"
+
+
 class GripperMove(UrMotion):
     """Close on the rope (Grasp) or set the jaw gap (Release; a gap of 0 closes them empty).
 

@@ -17,11 +17,13 @@ from bt_gasket.backends.base import (
     Pose,
     PressUntil,
     Release,
+    Servo,
     Slide,
     ToolSpec,
     check_limit,
     check_point,
     check_release,
+    check_servo,
 )
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.errors import SafetyLimitError
@@ -73,6 +75,10 @@ class SafetyEnvelope:
         self.check_point(start.x, start.y, start.z, "Slide start")
         for i, (x, y) in enumerate(motion.path):
             self.check_point(x, y, start.z, f"Slide path point {i}")
+
+    def servo(self, motion: Servo, tool: ToolSpec) -> None:
+        """Every target in the box, the speed and force under robot.yaml's caps."""
+        check_servo(tool, self.box, motion)
 
     def grasp(self, motion: Grasp) -> None:
         _cap("Grasp force", motion.force_n, self.limits.max_force_n, "limits.max_force_n", "N")

@@ -23,13 +23,14 @@ from bt_gasket.backends.base import (
     Pose,
     PressUntil,
     Release,
+    Servo,
     Slide,
     Workspace,
 )
 from bt_gasket.errors import ConfigError
 
 MOTION_TYPES: dict[str, type] = {
-    cls.__name__: cls for cls in (MoveTo, Grasp, Release, PressUntil, Slide, Home)
+    cls.__name__: cls for cls in (MoveTo, Grasp, Release, PressUntil, Slide, Home, Servo)
 }
 
 
@@ -50,6 +51,9 @@ def motion_from_dict(data: dict[str, Any]) -> Motion:
         fields["pose"] = Pose(**fields["pose"])
     if cls is Slide:
         fields["path"] = tuple((float(x), float(y)) for x, y in fields["path"])
+    if cls is Servo:
+        fields["poses"] = tuple(Pose(**p) for p in fields["poses"])
+        fields["jaws"] = tuple(float(w) for w in fields.get("jaws", ()))
     return cls(**fields)
 
 
