@@ -1,0 +1,60 @@
+"""`bt-gasket train-policy DEMOS -o OUT`: train the Diffusion Policy on CPU (extra `learn`)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train-policy",
+        help="train a Diffusion Policy on recorded demonstrations (needs the learn extra)",
+        description="Train the CNN Diffusion Policy (Chi et al., 2023) on a LeRobot v3.0 "
+        "dataset from `bt-gasket demos`: DDPM with 100 steps, EMA weights, normalisation "
+        "from the dataset's stats. Writes OUT/policy.pt, OUT/loss.png, OUT/train_log.jsonl "
+        "and a checkpoint; rerunning the same command resumes from it.",
+    )
+    p.add_argument("demos", help="the dataset folder")
+    p.add_argument("-o", "--out", default="policy", help="output folder (default policy/)")
+    p.add_argument("--obs", choices=("image", "lowdim"), default="image",
+                   help="image: overhead image + proprioception (default); lowdim: perceived "
+                   "gasket keypoints, channel pose and proprioception")
+    p.add_argument("--steps", type=int, default=8000, help="optimiser steps (default 8000)")
+    p.add_argument("--batch-size", type=int, default=64, help="default 64")
+    p.add_argument("--lr", type=float, default=1e-4, help="peak learning rate (default 1e-4)")
+    p.add_argument("--down-dims", default="64,128,256",
+                   help="U-Net widths, comma-separated (default 64,128,256: 4.6 M parameters)")
+    p.add_argument("--val-fraction", type=float, default=0.1,
+                   help="share of episodes held out for the validation loss (default 0.1)")
+    p.add_argument("--eval-every", type=int, default=200, help="validation every N steps")
+    p.add_argument("--checkpoint-every", type=int, default=200, help="checkpoint every N steps")
+    p.add_argument("--seed", type=int, default=0, help="default 0")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: all)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from bt_gasket.errors import ConfigError
+    from bt_gasket.learning.train import TrainConfig, train
+
+    try:
+        dims = tuple(int(v) for v in args.down_dims.split(","))
+    except ValueError:
+        raise ConfigError(f"--down-dims {args.down_dims!r}: expected integers like 64,128,256"
+                          ) from None
+    if args.steps < 1 or args.batch_size < 1:
+        raise ConfigError("--steps and --batch-size must be at least 1")
+    if not 0.0 <= args.val_fraction < 1.0:
+        raise ConfigError(f"--val-fraction {args.val_fraction}: expected [0, 1)")
+    config = TrainConfig(obs=args.obs, steps=args.steps, batch_size=args.batch_size,
+                         lr=args.lr, down_dims=dims, val_fraction=args.val_fraction,
+                         eval_every=args.eval_every, checkpoint_every=args.checkpoint_every,
+                         seed=args.seed, threads=args.threads)
+    report = train(args.demos, args.out, config, progress=not args.quiet)
+    val = report["val_loss"]
+    shown = f"{val:.4f}" if val is not None else "n/a (one episode)"
+    print(f"trained {report['step']} steps in {report['wall_time']:.0f} s: train loss "
+          f"{report['train_loss']:.4f}, validation loss {shown}; policy in "
+          f"{report['policy']}")
+    return 0

@@ -1,0 +1,7 @@
+"""Learning from demonstrations: the Diffusion Policy baseline (Chi et al., 2023).
+
+dataset.py (LeRobot v3.0 files), demos.py (recording the Binary+ demonstrator on the twin),
+observation.py (what a policy sees), schedule.py (DDPM/DDIM), model.py (the networks),
+policy.py (a trained policy for inference), train.py (training), gym_env.py (the Gymnasium
+environment). Everything that needs torch imports it inside; see docs/learning.md.
+"""
