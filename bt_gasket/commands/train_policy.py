@@ -28,6 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="share of episodes held out for the validation loss (default 0.1)")
     p.add_argument("--eval-every", type=int, default=200, help="validation every N steps")
     p.add_argument("--checkpoint-every", type=int, default=200, help="checkpoint every N steps")
+    p.add_argument("--stop-after", type=int, default=None, metavar="N",
+                   help="checkpoint and stop after N steps of this call (rerun to go on)")
     p.add_argument("--seed", type=int, default=0, help="default 0")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: all)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -51,7 +53,10 @@ def main(args: argparse.Namespace) -> int:
                          lr=args.lr, down_dims=dims, val_fraction=args.val_fraction,
                          eval_every=args.eval_every, checkpoint_every=args.checkpoint_every,
                          seed=args.seed, threads=args.threads)
-    report = train(args.demos, args.out, config, progress=not args.quiet)
+    if args.stop_after is not None and args.stop_after < 1:
+        raise ConfigError(f"--stop-after {args.stop_after}: must be at least 1")
+    report = train(args.demos, args.out, config, progress=not args.quiet,
+                   stop_after=args.stop_after)
     val = report["val_loss"]
     shown = f"{val:.4f}" if val is not None else "n/a (one episode)"
     print(f"trained {report['step']} steps in {report['wall_time']:.0f} s: train loss "
