@@ -1,0 +1,141 @@
+"""DiffusionPolicy: a learned policy as a skill, under receding-horizon control.
+
+Every 1/rate s of backend time the skill samples an observation (the same the demonstrations
+hold: bt_gasket.learning.observation); when the previous chunk is done it infers from the
+last n_obs_steps of them and servos the next n_action_steps actions (one target per control
+period, through the backend's Servo motion and its safety envelope), as Chi et al. (2023) run
+their policy. It ends SUCCESS once `idle_chunks` chunks in a row moved the tool less than
+`idle_motion` (the policy has finished and holds still) or at `max_time`, and lets the tree
+judge the result; a refused or failed servo is its FAILURE. Inference time per call is kept
+(`inference_ms`) and shown in the feedback.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+from py_trees.common import Status
+from pydantic import BaseModel, ConfigDict, Field
+
+from bt_gasket.backends.base import Servo
+from bt_gasket.blackboard import FailureCode
+from bt_gasket.errors import SafetyLimitError
+from bt_gasket.skill import Skill
+
+
+class DiffusionPolicy(Skill):
+    """Run a learned policy: infer an action chunk, servo through it, repeat."""
+
+    class Params(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        policy: str = Field("policy", description="a trained policy folder or policy.pt "
+                            "(bt-gasket train-policy), or stub:NAME for a registered stub")
+        n_action_steps: int | None = Field(None, ge=1, description="actions executed per "
+                                           "inference (default: the policy's, 8)")
+        rate: float = Field(10.0, gt=0, le=50, description="control rate, Hz (the data's)")
+        speed: float = Field(0.1, gt=0, description="m/s cap on the servo's tool speed")
+        max_time: float = Field(540.0, gt=0, description="s of backend time before it stops")
+        idle_chunks: int = Field(3, ge=1, description="chunks without motion that end it")
+        idle_motion: float = Field(0.002, ge=0, description="m a chunk must move the tool")
+        image_size: int = Field(96, ge=16, le=640, description="px, as the policy was trained")
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.policy: Any = None
+        self.inference_ms: list[float] = []
+        self._history: deque[dict[str, np.ndarray]] = deque()
+        self._handle: Any = None
+        self._next_obs = 0.0
+        self._started = 0.0
+        self._idle = 0
+        self._chunk_start: np.ndarray | None = None
+
+    def setup(self, **kwargs: Any) -> None:
+        super().setup(**kwargs)
+        if self.policy is None:
+            from bt_gasket.learning.policies import load_policy
+
+            self.policy = load_policy(self.params.policy)
+
+    def initialise(self) -> None:
+        self._history = deque(maxlen=int(self.policy.n_obs_steps))
+        self._handle = None
+        self._next_obs = self._started = self.now()
+        self._idle = 0
+        self._chunk_start = None
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        from bt_gasket.learning import observation as obs
+
+        backend = self.require_backend()
+        frame = backend.capture("overhead")
+        env = (obs.perceived_state(frame) if self.policy.obs == "lowdim"
+               else np.zeros(len(obs.ENV_NAMES), np.float32))
+        return {"image": obs.resize(frame.image, self.params.image_size),
+                "state": obs.proprio(backend), "env": env}
+
+    def update(self) -> Status:
+        backend = self.require_backend()
+        now = self.now()
+        if now + 1e-9 >= self._next_obs:
+            self._history.append(self._observe())
+            self._next_obs += 1.0 / self.params.rate
+        if self._handle is not None:
+            status, feedback = self._handle.poll()
+            if status == Status.RUNNING:
+                return Status.RUNNING
+            self._handle = None
+            if status == Status.FAILURE:
+                return self.fail(f"policy servo failed: {feedback}", FailureCode.MOTION_FAILED)
+            if self._chunk_done(backend):
+                return Status.SUCCESS
+        if now - self._started >= self.params.max_time:
+            self.feedback_message = f"stopped at max_time {self.params.max_time:g} s"
+            return Status.SUCCESS
+        return self._infer_and_servo(backend)
+
+    def _chunk_done(self, backend: Any) -> bool:
+        """Whether the policy has held still for idle_chunks chunks."""
+        here = backend.tcp_pose().position
+        moved = float(np.linalg.norm(here - self._chunk_start)) if self._chunk_start is not None \
+            else np.inf
+        self._idle = self._idle + 1 if moved < self.params.idle_motion else 0
+        if self._idle >= self.params.idle_chunks:
+            self.feedback_message = f"policy idle for {self._idle} chunks: done"
+            return True
+        return False
+
+    def _infer_and_servo(self, backend: Any) -> Status:
+        history = list(self._history)
+        history = history[:1] * (int(self.policy.n_obs_steps) - len(history)) + history
+        t0 = time.perf_counter()
+        actions = np.asarray(self.policy.predict(history))
+        ms = (time.perf_counter() - t0) * 1000.0
+        self.inference_ms.append(ms)
+        first = int(self.policy.n_obs_steps) - 1
+        n = self.params.n_action_steps or int(self.policy.n_action_steps)
+        chunk = actions[first:first + n]
+        from bt_gasket.learning.observation import action_pose
+
+        targets = [action_pose(a) for a in chunk]
+        motion = Servo(tuple(p for p, _ in targets), period=1.0 / self.params.rate,
+                       speed=self.params.speed,
+                       jaws=tuple(float(np.clip(j, 0.0, backend.tool.jaw_stroke))
+                                  for _, j in targets))
+        try:
+            self._handle = backend.start(motion)
+        except SafetyLimitError as exc:
+            return self.fail(f"the policy commanded an unsafe target: {exc}",
+                             FailureCode.MOTION_FAILED)
+        self._chunk_start = backend.tcp_pose().position
+        self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms, "
+                                 f"{len(chunk)} actions")
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self._handle is not None:
+            self._handle.cancel()
+        self._handle = None
