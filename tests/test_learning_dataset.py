@@ -135,3 +135,24 @@ def test_demos_refuses_bad_settings_in_one_line(flags: list[str], message: str,
     assert main(["demos", TREE, *flags]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_dart_noise_offsets_some_move_targets_and_flags_them_while_they_run() -> None:
+    from bt_gasket.backends.base import Home, MoveTo, Pose
+    from bt_gasket.backends.fake import FakeBackend
+    from bt_gasket.learning.demos import Noise, NoisyBackend
+
+    fake = FakeBackend(motion_time=0.5)
+    noisy = NoisyBackend(fake, Noise(p=1.0, xy=0.004), np.random.default_rng(0))
+    target = Pose(0.1, 0.0, 0.05, 0.0)
+    noisy.start(MoveTo(target))
+    sent = fake.started[-1].pose
+    assert 0 < np.hypot(sent.x - target.x, sent.y - target.y) < 0.02 and sent.z == target.z
+    assert noisy.perturbed_now
+    fake.advance(0.6)
+    assert not noisy.perturbed_now  # the perturbed motion is over
+    noisy.start(Home())
+    assert fake.started[-1] == Home() and not noisy.perturbed_now
+    clean = NoisyBackend(fake, Noise(p=0.0), np.random.default_rng(0))
+    clean.start(MoveTo(target))
+    assert fake.started[-1].pose == target and clean.perturbed_motions == 0

@@ -58,6 +58,9 @@ def main(args: argparse.Namespace) -> int:
     if not 16 <= args.image_size <= 640:
         raise ConfigError(f"--image-size {args.image_size}: expected 16 to 640 px")
     validate_tree(args.tree)
+    from bt_gasket.learning.dataset import _pa
+
+    _pa()  # no pyarrow: say so now, not after the first trial
     settings = DemoSettings(tree=args.tree, channel=args.channel, pose=args.pose,
                             min_insertion=args.min_insertion, rate=args.rate,
                             image_size=args.image_size, time_limit=args.time_limit,

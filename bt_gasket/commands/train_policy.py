@@ -38,7 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from bt_gasket.errors import ConfigError
-    from bt_gasket.learning.train import TrainConfig, train
+
+    try:
+        from bt_gasket.learning.train import TrainConfig, train
+    except ImportError as exc:
+        raise ConfigError(f"train-policy needs the learn extra ({exc.name} is missing): "
+                          "pip install -e '.[learn]'") from None
 
     try:
         dims = tuple(int(v) for v in args.down_dims.split(","))

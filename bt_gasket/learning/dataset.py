@@ -42,6 +42,7 @@ INDEX_KEYS = ("timestamp", "frame_index", "episode_index", "index", "task_index"
 
 
 def _pa() -> Any:
+    """pyarrow, or a ConfigError saying how to install it."""
     try:
         import pyarrow
         import pyarrow.compute
