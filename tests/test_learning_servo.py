@@ -58,6 +58,7 @@ def test_twin_servo_tracks_targets_within_its_speed_cap_and_sets_the_jaws() -> N
     (Servo((Pose(0.0, 0.0, 0.1, 0.0),), jaws=(0.5,)), "jaw gap"),
     (Servo((Pose(0.0, 0.0, 0.1, 0.0),), jaws=(0.01, 0.01)), "jaw commands"),
     (Servo(()), "at least one pose"),
+    (Servo((Pose(0.0, 0.0, 0.1, 0.0),), force_n=500.0), "servo force"),
 ])
 def test_twin_refuses_an_unsafe_servo_stream(motion: Servo, message: str) -> None:
     twin = make_backend(MujocoConfig(channel="straight", seed=2, settle=False))

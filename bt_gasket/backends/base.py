@@ -119,14 +119,14 @@ class Servo:
     The tool moves toward target i during [i * period, (i + 1) * period) at most at speed
     (m/s; yaw at the backend's turn rate) and holds the last one at the end; jaws[i], when
     given, is the jaw gap to set with target i (CLOSE_BELOW or less closes them on the rope).
-    A contact force over force_n stops it with FAILURE, as every other motion's cap does.
+    A contact force over force_n (None: the tool's max_force_n) stops it with FAILURE.
     """
 
     poses: tuple[Pose, ...]
     period: float = 0.1
     speed: float = 0.1
     jaws: tuple[float, ...] = ()
-    force_n: float = 60.0
+    force_n: float | None = None
 
     CLOSE_BELOW: ClassVar[float] = 0.004  # m: a jaw command this narrow means "grasp"
 
@@ -271,7 +271,8 @@ def check_servo(tool: ToolSpec, box: Workspace, motion: Servo) -> None:
         raise SafetyLimitError("a Servo needs at least one pose target")
     check_limit("servo period", motion.period, 1.0, "s", "Servo.period")
     check_cap(tool, "servo speed", motion.speed, "max_speed", "m/s")
-    check_cap(tool, "servo force", motion.force_n, "max_force_n", "N")
+    if motion.force_n is not None:
+        check_cap(tool, "servo force", motion.force_n, "max_force_n", "N")
     if motion.jaws and len(motion.jaws) != len(motion.poses):
         raise SafetyLimitError(f"a Servo has {len(motion.poses)} poses but {len(motion.jaws)} "
                                "jaw commands; give one per pose or none")

@@ -300,6 +300,7 @@ class ServoControl(Controller):
     def __init__(self, physics: TwinPhysics, motion: Servo) -> None:
         super().__init__(physics, "servo")
         self.motion = motion
+        self.force_n = motion.force_n if motion.force_n is not None else self.max_force
         self.pos, self.yaw = physics.tool.commanded(physics.data)
         self.index = -1
 
@@ -317,11 +318,11 @@ class ServoControl(Controller):
         dyaw = _wrap(target.yaw - self.yaw)
         self.yaw += float(np.clip(dyaw, -YAW_RATE * physics.dt, YAW_RATE * physics.dt))
         physics.tool.command(physics.data, self.pos, self.yaw)
-        if physics.tool_force_exceeds(m.force_n):
+        if physics.tool_force_exceeds(self.force_n):
             here = physics.tool.position(physics.data)
             physics.tool.command(physics.data, here, physics.tool.yaw(physics.data))
             self.fail(f"servo stopped: contact force {physics.tcp_force():.0f} N over "
-                      f"{m.force_n:.0f} N at target {i}")
+                      f"{self.force_n:.0f} N at target {i}")
             return
         if self.elapsed + physics.dt >= m.period * len(m.poses) - 1e-9:
             err = float(np.linalg.norm(physics.tool.position(physics.data) - target.position))

@@ -335,17 +335,18 @@ class ServoStream(UrMotion):
     label = "Servo"
 
     def __init__(self, ctx: MotionContext, targets: list[list[float]], period: float,
-                 speed: float, jaws: tuple[float, ...], force_n: float,
+                 speed: float, jaws: tuple[float, ...], force_n: float | None,
                  close_below: float) -> None:
         super().__init__(ctx)
         self.targets = targets
         self.period = period
         self.speed = speed
         self.jaws = jaws
-        self.force_n = force_n
+        self.force_n = force_n if force_n is not None else ctx.config.limits.max_force_n
         self.close_below = close_below
         self.command = list(ctx.link.pose())
         self.index = -1
+        self.jaw: float | None = None
 
     def begin(self) -> None:
         self.feedback = f"servoing {len(self.targets)} targets"
@@ -360,8 +361,9 @@ class ServoStream(UrMotion):
             self.fail(f"force {force:.1f} N over the servo cap {self.force_n:g} N")
             return
         i = min(int(self.elapsed() / self.period + 1e-9), len(self.targets) - 1)
-        if i != self.index and self.jaws and self.ctx.gripper is not None:
-            width = self.jaws[i]
+        if i != self.index and self.jaws and self.ctx.gripper is not None \
+                and self.jaws[i] != self.jaw:
+            width = self.jaw = self.jaws[i]
             grasp = width <= self.close_below
             self.ctx.gripper.command(0.0 if grasp else width, self.force_n if grasp else 0.0,
                                      grasp)
