@@ -2,6 +2,7 @@
 
 dataset.py (LeRobot v3.0 files), demos.py (recording the Binary+ demonstrator on the twin),
 observation.py (what a policy sees), schedule.py (DDPM/DDIM), model.py (the networks),
-policy.py (a trained policy for inference), train.py (training), gym_env.py (the Gymnasium
-environment). Everything that needs torch imports it inside; see docs/learning.md.
+policy.py (the DiffusionPolicy module, save and load), policies.py (which policy a skill
+runs: a registered stub or a trained one; no torch), train.py (training), gym_env.py (the
+Gymnasium environment). Everything that needs torch imports it inside; see docs/learning.md.
 """
