@@ -32,6 +32,8 @@ COMMANDS = (
     "bench",
     "trees",
     "channels",
+    "demos",
+    "train-policy",
 )
 
 
@@ -42,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"bt_gasket.commands.{name}").register(sub)
+        importlib.import_module(f"bt_gasket.commands.{name.replace('-', '_')}").register(sub)
     return parser
 
 
