@@ -34,7 +34,10 @@ RANKS: dict[str, int] = {
     "bt_gasket.view": 7,
     "bt_gasket.trials": 8,
     "bt_gasket.bench": 8,
-    "bt_gasket.learning": 8,
+    "bt_gasket.learning": 4,  # the policy's data, networks and schedule: for the skill
+    "bt_gasket.learning.demos": 8,  # recording runs a tree
+    "bt_gasket.learning.train": 8,
+    "bt_gasket.learning.gym_env": 8,
     "bt_gasket.commands": 9,
     "bt_gasket.cli": 9,
 }
