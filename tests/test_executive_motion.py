@@ -38,7 +38,8 @@ class Probe(MotionSkill):
 
 def run(backend: FakeBackend) -> tuple[str, str, int]:
     Probe.measured = []
-    root = load_tree_string(textwrap.dedent(f"root: {{{HERE}:Probe: {{name: probe}}}}"))
+    root = load_tree_string(textwrap.dedent(f"root: {{{HERE}:Probe: {{name: probe}}}}"),
+                            trust=[HERE])
     result = run_tree(root, backend, period=0.1)
     return result.status, result.reason, result.ticks
 
@@ -70,7 +71,7 @@ def test_counters_come_from_the_observers() -> None:
           retry:
             num_failures: 3
             child: {{{HERE}:Probe: {{name: probe}}}}
-    """))
+    """), trust=[HERE])
     backend = FakeBackend(failures={"Grasp": "missed"})
     result = run_tree(root, backend)
     assert result.counters == {"retries": 2, "recoveries": 0, "timeouts": 0, "skill_runs": 3,

@@ -36,7 +36,7 @@ TREE = textwrap.dedent(f"""
 
 
 def tree() -> Behaviour:
-    return load_tree_string(TREE, file="sub.yaml")
+    return load_tree_string(TREE, file="sub.yaml", trust=[HERE])
 
 
 def statuses(root: Behaviour) -> dict[str, str]:
@@ -94,7 +94,8 @@ def test_the_root_itself_can_be_replaced() -> None:
 
 def test_a_node_under_a_decorator_is_replaced() -> None:
     root = load_tree_string(f"root: {{retry: {{num_failures: 2, child: "
-                            f"{{{HERE}:Scripted: {{name: grip, script: [FAILURE]}}}}}}}}")
+                            f"{{{HERE}:Scripted: {{name: grip, script: [FAILURE]}}}}}}}}",
+                            trust=[HERE])
     root = substitute(root, {"*/grip": "success_after:1"})
     assert root.decorated.name == "grip" and root.children == [root.decorated]
     assert run_tree(root, make_fake()).status == "SUCCESS"
@@ -137,8 +138,8 @@ def tree_file(tmp_path):
 
 
 def test_run_substitute_makes_the_run_succeed(tree_file, capsys, cli_backends: CliBackends):
-    assert main(["run", str(tree_file), "--no-live"]) == 1
-    assert main(["run", str(tree_file), "--no-live",
+    assert main(["run", str(tree_file), "--trust", HERE, "--no-live"]) == 1
+    assert main(["run", str(tree_file), "--trust", HERE, "--no-live",
                  "--substitute", "Binary+/run the plan/*/press=always_success"]) == 0
     out = capsys.readouterr().out
     assert "SUCCESS:" in out and "press [stand_in] -- stand-in (always_success)" in out
@@ -146,7 +147,7 @@ def test_run_substitute_makes_the_run_succeed(tree_file, capsys, cli_backends: C
 
 def test_run_substitute_is_repeatable_and_can_make_it_fail(tree_file, capsys,
                                                            cli_backends: CliBackends):
-    code = main(["run", str(tree_file), "--no-live", "--substitute", "*/press=always_success",
+    code = main(["run", str(tree_file), "--trust", HERE, "--no-live", "--substitute", "*/press=always_success",
                  "--substitute", "*/slide=failure_after:1"])
     assert code == 1
     assert "reason: slide: stand-in (failure_after:1)" in capsys.readouterr().out
@@ -159,7 +160,7 @@ def test_run_substitute_is_repeatable_and_can_make_it_fail(tree_file, capsys,
 ])
 def test_run_substitute_errors_are_one_line_with_exit_2(tree_file, capsys, rule, message,
                                                         cli_backends: CliBackends):
-    assert main(["run", str(tree_file), "--no-live", "--substitute", rule]) == 2
+    assert main(["run", str(tree_file), "--trust", HERE, "--no-live", "--substitute", rule]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
     assert cli_backends.made == []  # refused before any backend started
