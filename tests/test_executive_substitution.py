@@ -147,7 +147,8 @@ def test_run_substitute_makes_the_run_succeed(tree_file, capsys, cli_backends: C
 
 def test_run_substitute_is_repeatable_and_can_make_it_fail(tree_file, capsys,
                                                            cli_backends: CliBackends):
-    code = main(["run", str(tree_file), "--trust", HERE, "--no-live", "--substitute", "*/press=always_success",
+    code = main(["run", str(tree_file), "--trust", HERE, "--no-live",
+                 "--substitute", "*/press=always_success",
                  "--substitute", "*/slide=failure_after:1"])
     assert code == 1
     assert "reason: slide: stand-in (failure_after:1)" in capsys.readouterr().out
