@@ -10,7 +10,6 @@ generator as the value of its `yield` (`info = yield PressUntil(...)`).
 
 from __future__ import annotations
 
-import typing
 import warnings
 from collections.abc import Generator, Iterator, Mapping
 from typing import Any, ClassVar, TypeAlias
@@ -32,7 +31,11 @@ class NoParams(BaseModel):
 
 
 class Skill(py_trees.behaviour.Behaviour):
-    """A registered leaf. Subclasses set Params, READS, WRITES and a one-line docstring."""
+    """A registered leaf. Subclasses set Params, READS, WRITES and a one-line docstring.
+
+    A subclass also annotates `params: Params`, so a type checker knows the fields of the
+    model that `__init__` validates.
+    """
 
     skill_name: ClassVar[str | None] = None  # tag in tree files; default: snake_case of class
     Params: ClassVar[type[BaseModel]] = NoParams
@@ -48,7 +51,8 @@ class Skill(py_trees.behaviour.Behaviour):
         super().__init__(name=name or type(self).__name__)
         if params is None:
             params = {}
-        self.params = params if isinstance(params, BaseModel) else self.Params(**params)
+        self.params: BaseModel = (params if isinstance(params, BaseModel)
+                                  else self.Params(**params))
         self.backend: Backend | None = None
         self.remap = dict(remap or {})
         self.blackboard = self.attach_blackboard_client(name=self.name)
@@ -108,7 +112,7 @@ class Skill(py_trees.behaviour.Behaviour):
     @classmethod
     def summary(cls) -> str:
         """The first line of the docstring, for `bt-gasket skills`."""
-        doc = typing.cast(str, cls.__doc__ or "").strip()
+        doc = (cls.__doc__ or "").strip()
         return doc.splitlines()[0] if doc else ""
 
 
@@ -172,7 +176,8 @@ class MotionSkill(Skill):
     def _next_motion(self, plan: Iterator[Motion]) -> Motion:
         """The plan's next motion; a generator past its first yield is sent the last info."""
         if self._started and isinstance(plan, Generator):
-            return plan.send(self._info)
+            motion: Motion = plan.send(self._info)  # isinstance() forgets the item type
+            return motion
         self._started = True
         return next(plan)
 

@@ -20,6 +20,8 @@ class ChannelIs(Skill):
         model_config = ConfigDict(extra="forbid")
         kind: ChannelKind | list[ChannelKind] = Field(description="straight, curved, trapezoid")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the perceived channel"}
 
     def update(self) -> Status:

@@ -29,6 +29,8 @@ class CheckAssembled(Skill):
         tolerance: float = Field(0.006, gt=0, description="m: gasket centreline to channel")
         spacing: float = Field(0.005, gt=0, description="m between the channel points tested")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the gasket perceived at the end",

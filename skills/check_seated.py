@@ -51,6 +51,8 @@ class CheckSeated(Skill):
                                   "far in from the ends (the rope's cut end and the channel's "
                                   "end wall blur there)")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.LAST_PRESS: "the press to verify",
         bb.CHANNEL: "the perceived channel",

@@ -31,6 +31,8 @@ class FailureIs(Skill):
             except ValueError as exc:  # without pydantic's "Value error, " before the message
                 raise PydanticCustomError("failure_code", "{why}", {"why": str(exc)}) from None
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.LAST_FAILURE: "the latest failure"}
 
     def update(self) -> Status:

@@ -17,5 +17,7 @@ class Home(MotionSkill):
         model_config = ConfigDict(extra="forbid")
         speed: float = Field(0.25, gt=0, le=1.0, description="m/s")
 
+    params: Params
+
     def motions(self) -> Iterator[base.Motion]:
         yield base.Home(speed=self.params.speed)

@@ -20,6 +20,8 @@ class NextStep(Skill):
         section: bool = Field(False, description="skip the rest of the current section "
                               "(the zipper's arm) instead of one step")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.PLAN: "the plan"}
     WRITES: ClassVar[dict[str, str]] = {bb.PLAN: "the plan with its cursor advanced"}
 

@@ -43,6 +43,8 @@ class Nudge(MotionSkill):
         max_angle: float = Field(15.0, gt=0, le=90, description="deg: refuse when the gasket "
                                  "crosses the channel at a steeper angle")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",

@@ -41,6 +41,8 @@ class Perceive(Skill):
                                    "length that must be seen; below 0.85 a gasket running out "
                                    "of the image is accepted too (its end there is the edge)")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the channel, when only the gasket is sought"}
     WRITES: ClassVar[dict[str, str]] = {
         bb.FRAME: "the captured frame",

@@ -13,7 +13,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from py_trees.common import Status
@@ -85,6 +85,7 @@ class PickPlace(MotionSkill):
     """Pick the gasket at s, carry it above the channel and lay it into the mouth at s."""
 
     Params = PickPlaceParams
+    params: PickPlaceParams
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",
@@ -95,8 +96,8 @@ class PickPlace(MotionSkill):
     retry_shift: ClassVar[float] = 0.012  # m along the gasket per re-grasp, alternating sides
     rope_radius: ClassVar[float] = GasketSpec().diameter / 2
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self._stage = ""
         self._attempts: dict[tuple[int | None, float], int] = {}
         self.target: Target | None = None
@@ -110,10 +111,11 @@ class PickPlace(MotionSkill):
         the plan's mapping (None).
         """
         p = self.params
-        if p.gasket_s is not None or p.channel_s is not None:
-            g = p.gasket_s if p.gasket_s is not None else p.channel_s
+        if p.gasket_s is not None:
             c = p.channel_s if p.channel_s is not None else p.gasket_s
-            return float(g), float(c), p.segment
+            return float(p.gasket_s), float(c), p.segment
+        if p.channel_s is not None:
+            return float(p.channel_s), float(p.channel_s), p.segment
         plan = self.read(bb.PLAN)
         step = plan.current if plan is not None else None
         if isinstance(step, bb.PickPlace):

@@ -26,6 +26,8 @@ class Plan(Skill):
         step: float | None = Field(None, gt=0.03, le=0.3, description="zipper: m between "
                                    "laid points (0.10 when unset)")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the perceived channel",
                                        bb.GASKET: "the perceived gasket (zipper only)"}
     WRITES: ClassVar[dict[str, str]] = {bb.PLAN: "the ordered steps, cursor at 0"}

@@ -42,6 +42,8 @@ class Press(MotionSkill):
                                                "this gap before lifting (frees a rope caught "
                                                "under them); unset: lift closed")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",

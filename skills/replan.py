@@ -36,6 +36,8 @@ class Replan(Skill):
                             "before or after it")
         max_redo: int = Field(4, ge=0, description="points re-placed per re-plan at most")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the freshly perceived gasket",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from bt_gasket.skills import pick_place
+from . import pick_place
 
 
 class ShiftPlaceParams(pick_place.PickPlaceParams):
@@ -21,6 +21,7 @@ class ShiftPlace(pick_place.PickPlace):
     """Pick the gasket at s and shift it low across to the channel point s, then release."""
 
     Params = ShiftPlaceParams
+    params: ShiftPlaceParams
 
     def carry_height(self, t: pick_place.Target) -> tuple[float, float]:
         low = max(t.pick.z, t.place.z) + self.params.clearance

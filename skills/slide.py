@@ -36,6 +36,8 @@ class Slide(MotionSkill):
                                             "varied more than this (a snag); unset: never")
         jaw_width: float = Field(0.0, ge=0, description="m: jaw gap while sliding (closed)")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no fractions are given)",
         bb.CHANNEL: "the perceived channel",

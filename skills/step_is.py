@@ -29,6 +29,8 @@ class StepIs(Skill):
                 raise ValueError("shift and seat apply to op pick_place only")
             return self
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.PLAN: "the plan"}
 
     def update(self) -> Status:
