@@ -16,7 +16,7 @@ press never overshoots by a tick's worth of travel, and no skill ever blocks a t
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -98,7 +98,7 @@ class Slide:
     speed: float = 0.05
 
     @staticmethod
-    def along(path: Sequence[Sequence[float]], down_force_n: float = 20.0,
+    def along(path: Iterable[Sequence[float]], down_force_n: float = 20.0,
               speed: float = 0.05) -> Slide:
         return Slide(tuple((float(p[0]), float(p[1])) for p in path), down_force_n, speed)
 

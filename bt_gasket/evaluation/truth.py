@@ -130,12 +130,20 @@ def outcome(vertices: np.ndarray, channel: ChannelDef, pose: Pose2D,
 
 @runtime_checkable
 class Truth(Protocol):
-    """What a backend's optional `truth()` returns: the true final state."""
+    """What a backend's optional `truth()` returns: the true final state (read-only
+    properties, so a frozen dataclass such as the twin's Truth conforms)."""
 
-    vertices: np.ndarray  # (N,3) gasket vertices, world metres
-    channel: ChannelDef
-    pose: Pose2D
-    rope_radius: float  # m
+    @property
+    def vertices(self) -> np.ndarray: ...  # (N,3) gasket vertices, world metres
+
+    @property
+    def channel(self) -> ChannelDef: ...
+
+    @property
+    def pose(self) -> Pose2D: ...
+
+    @property
+    def rope_radius(self) -> float: ...  # m
 
 
 def score(truth: Truth) -> Outcome:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bt_gasket.backends.base import Frame, Motion, MotionHandle, Pose, ToolSpec
+from bt_gasket.backends.base import Clock, Frame, Motion, MotionHandle, Pose, ToolSpec
 from bt_gasket.backends.mujoco import motions
 from bt_gasket.backends.mujoco.cameras import default_cameras
 from bt_gasket.backends.mujoco.mjcf import build_mjcf
@@ -96,7 +96,7 @@ class MujocoBackend:
         self.physics = TwinPhysics(xml, params, self.channel, self.cameras_spec,
                                    workspace=WORKSPACE, home=HOME, grasp_mode=grasp,
                                    freeze=freeze)
-        self.clock = self.physics.clock
+        self.clock: Clock = self.physics.clock
         self.tool: ToolSpec = self.physics.tool_spec
         self._time_debt = 0.0
         self._motion: motions.Controller | None = None

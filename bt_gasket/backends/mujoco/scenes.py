@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
+
 from bt_gasket.backends.mujoco.sampling import (  # noqa: F401
     CHANNEL_CLEARANCE,
     EDGE_MARGIN,
@@ -17,7 +19,7 @@ from bt_gasket.backends.mujoco.sampling import (  # noqa: F401
 from bt_gasket.geometry.paths import resample
 
 
-def resample_xy(points, n, length):  # type: ignore[no-untyped-def]
+def resample_xy(points: np.ndarray, n: int, length: float) -> np.ndarray:
     """Deprecated: bt_gasket.geometry.paths.resample(points, n, length=length)."""
     return resample(points, n, length=length)
 
