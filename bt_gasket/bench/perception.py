@@ -126,7 +126,7 @@ def _scenes(n: int, seed: int) -> tuple[list[Scene], int]:
                     skipped += 1
                     s += 1
                     continue
-                np.savez_compressed(path, **data)
+                np.savez_compressed(path, allow_pickle=False, **data)
             out.append(Scene(kind, s, data))
             got += 1
             s += 1
@@ -184,7 +184,8 @@ def _distractor(scene: Scene, rng: np.random.Generator) -> Frame:
     rope = camera.world_to_pixel(np.column_stack([scene.vertices,
                                                   np.full(len(scene.vertices), 0.0065)]))
     cv2.polylines(taken, [np.rint(rope).astype(np.int32)], False, 1, 10)
-    taken = cv2.dilate(taken, np.ones((2 * clearance_px + 1,) * 2, np.uint8))
+    taken = np.asarray(cv2.dilate(taken, np.ones((2 * clearance_px + 1,) * 2, np.uint8)),
+                       np.uint8)
     for _ in range(200):
         half = np.array([rng.uniform(0.05, 0.08), rng.uniform(0.025, 0.04)])
         centre = np.array([rng.uniform(-0.42, 0.42), rng.uniform(-0.3, 0.3)])

@@ -83,7 +83,7 @@ def channel_tests(params: TwinParams) -> dict[str, float]:
                          gasket_z=ch.height + params.rope.radius + 0.002, params=params)
     out: dict[str, float] = {}
     twin.advance(2.0)
-    out["mouth_insertion"] = float(twin.summary()["insertion"])
+    out["mouth_insertion"] = metrics.score(twin.truth()).insertion
     out["mouth_axis_above_rim_mm"] = 1000 * (float(np.median(twin.truth().vertices[:, 2]))
                                              - ch.height)
     p = ch.point_at(0.5, pose)
@@ -101,7 +101,7 @@ def channel_tests(params: TwinParams) -> dict[str, float]:
     slide = run_motion(twin, Slide.along(path, 20.0, 0.05), limit=60.0)
     out["slide_force_n"] = slide.info.get("mean_force", math.nan)
     out["slide_std_n"] = slide.info.get("force_std", math.nan)
-    out["slide_insertion"] = float(twin.summary()["insertion"])
+    out["slide_insertion"] = metrics.score(twin.truth()).insertion
     twin.close()
     return out
 
@@ -131,9 +131,10 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 # The plans' own orders (bt_gasket.planning.orders, after the authors' code with 8 points;
 # unidirectional also places the far end, 1, where the authors' loop stopped at 7/8).
-ORDERS = {name: list(open_order(name).places) for name in STRATEGIES}
-PRESSES = {name: list(open_order(name).presses) for name in STRATEGIES}
-SLIDES = {name: list(open_order(name).slides) for name in STRATEGIES}
+ORDERS: dict[str, list[float]] = {name: list(open_order(name).places) for name in STRATEGIES}
+PRESSES: dict[str, list[float]] = {name: list(open_order(name).presses) for name in STRATEGIES}
+SLIDES: dict[str, list[tuple[float, float]]] = {
+    name: list(open_order(name).slides) for name in STRATEGIES}
 
 
 def strategy_trial(strategy: str, seed: int, overrides: dict[str, float] | None = None,

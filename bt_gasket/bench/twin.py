@@ -64,6 +64,7 @@ def _press_and_slide(quick: bool) -> dict[str, Any]:
     from bt_gasket.backends.mujoco import MujocoBackend
     from bt_gasket.backends.mujoco.sampling import along_channel
     from bt_gasket.bench.scripted import across, run_motion
+    from bt_gasket.evaluation.truth import score
     from bt_gasket.geometry.channels import Pose2D, straight
 
     ch = straight()
@@ -90,7 +91,7 @@ def _press_and_slide(quick: bool) -> dict[str, Any]:
         "press_force_n": round(results["press"].info.get("peak_force", 0.0), 1),
         "slide_force_n": round(results["slide"].info.get("mean_force", 0.0), 2),
         "slide_force_std_n": round(results["slide"].info.get("force_std", 0.0), 2),
-        "insertion": round(float(twin.summary()["insertion"]), 3),
+        "insertion": round(score(twin.truth()).insertion, 3),
     }
     twin.close()
     return out
@@ -127,7 +128,7 @@ def _sequence(seed: int, quick: bool) -> dict[str, Any]:
         slide_along(twin, ch, pose, 0.5, 0.0)
         home(twin)
 
-    out = _timed(go, twin)
+    out: dict[str, Any] = _timed(go, twin)
     out.update({k: v for k, v in twin.summary().items() if not k.endswith("_bin")})
     out["frozen_share"] = round(twin.stats["frozen_steps"]
                                 / max(twin.stats["frozen_steps"] + twin.stats["steps"], 1), 3)
@@ -135,7 +136,7 @@ def _sequence(seed: int, quick: bool) -> dict[str, Any]:
     return out
 
 
-def _frames(n: int) -> dict[str, float]:
+def _frames(n: int) -> dict[str, float | str]:
     from bt_gasket.backends.mujoco import MujocoBackend
 
     twin = MujocoBackend("trapezoid", seed=0)
