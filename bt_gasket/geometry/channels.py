@@ -9,6 +9,7 @@ channel files, converted from inches. `CHANNEL_KINDS` is the one list of the kin
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -71,7 +72,8 @@ class ChannelDef:
         v = np.asarray(self.vertices, dtype=float)
         return np.vstack([v, v[:1]]) if self.closed else v
 
-    def point_at(self, s: float | np.ndarray, pose: Pose2D | None = None) -> np.ndarray:
+    def point_at(self, s: float | Sequence[float] | np.ndarray,
+                 pose: Pose2D | None = None) -> np.ndarray:
         """Point(s) at arc-length fraction s in [0, 1] (wrapping for closed channels)."""
         s_arr = np.atleast_1d(np.asarray(s, dtype=float))
         if self.closed:

@@ -123,10 +123,11 @@ def refine(template: Template, pose: Pose2D, camera: CameraModel, observed: np.n
         warp = np.eye(2, 3, dtype=np.float32)
         criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 40 if i == 0 else 20, 1e-5)
         try:
-            _, warp = cv2.findTransformECC(rendered_half, observed_half, warp,
-                                           cv2.MOTION_EUCLIDEAN, criteria, mask_half, 3)
+            _, found = cv2.findTransformECC(rendered_half, observed_half, warp,
+                                            cv2.MOTION_EUCLIDEAN, criteria, mask_half, 3)
         except cv2.error:
             break  # no convergence: keep the overlap search's pose
+        warp = np.asarray(found, dtype=np.float32)
         warp[:, 2] *= 2.0  # half-size pixels to full-size pixels
         moved = _apply_warp(template, pose, camera, warp, roi, z)
         if moved is None:

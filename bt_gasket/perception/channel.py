@@ -122,9 +122,9 @@ def find_candidates(seg: Segmentation, camera: CameraModel, templates: Sequence[
         pad = 2 * k + 10
         roi = Roi(max(x - pad, 0), max(y - pad, 0), min(x + bw + pad, w), min(y + bh + pad, h))
         box = min_area_box(np.vstack(simplified), camera, camera.table_z + mean_height)
-        simplified = max(simplified, key=len)
+        contour = max(simplified, key=len)
         touches = x <= 0 or y <= 0 or x + bw >= w or y + bh >= h
-        out.append(Candidate(mask, simplified, box, roi, touches))
+        out.append(Candidate(mask, contour, box, roi, touches))
     return out
 
 

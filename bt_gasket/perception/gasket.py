@@ -151,12 +151,12 @@ def perceive_gasket(frame: Frame, channel: ChannelEstimate | None = None,
 
 def _occluder(parts: list[np.ndarray], seg: Segmentation) -> str:
     """Name what lies between the pieces, for the failure message."""
-    near = np.zeros(seg.other.shape, np.uint8)
+    near = np.zeros(seg.other.shape, bool)
     for p in parts:
-        near |= cv2.dilate(p.astype(np.uint8), np.ones((9, 9), np.uint8))
-    if np.count_nonzero(near.astype(bool) & seg.other) > 20:
+        near |= cv2.dilate(p.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
+    if np.count_nonzero(near & seg.other) > 20:
         return "an object (the gripper?)"
-    if np.count_nonzero(near.astype(bool) & seg.channel) > 20:
+    if np.count_nonzero(near & seg.channel) > 20:
         return "the channel or a dark object"
     return "something"
 

@@ -159,7 +159,7 @@ def order_loop(skel: np.ndarray, start: tuple[int, int], toward: tuple[int, int]
     dist, pred = dijkstra(csr, indices=gates, return_predecessors=True)
     sub = dist[:, gates]
     sub[~np.isfinite(sub)] = -1
-    a, b = np.unravel_index(int(np.argmax(sub)), sub.shape)
+    a, b = (int(i) for i in np.unravel_index(int(np.argmax(sub)), sub.shape))
     if sub[a, b] <= 0:
         return np.empty((0, 2), np.int64)
     order = [gates[b]]
