@@ -75,10 +75,11 @@ def failure_code(value: object) -> FailureCode:
     """value as a FailureCode; ValueError naming the nearest code and the allowed ones."""
     if isinstance(value, FailureCode):
         return value
-    try:
-        return FailureCode(value)
-    except ValueError:
-        pass
+    if isinstance(value, str):
+        try:
+            return FailureCode(value)
+        except ValueError:
+            pass
     names = [c.value for c in FailureCode if c.value]
     close = difflib.get_close_matches(str(value).lower(), names, n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]}?)" if close else ""

@@ -203,12 +203,12 @@ class Agreement:
 
 
 def vision_agreement(records: Iterable[TrialRecord]) -> Agreement | None:
-    pairs = [
-        (r.alignment, r.insertion, r.vision.alignment, r.vision.insertion)
-        for r in records
-        if r.vision is not None and None not in (
-            r.alignment, r.insertion, r.vision.alignment, r.vision.insertion)
-    ]
+    pairs: list[tuple[float, float, float, float]] = []
+    for r in records:
+        v = r.vision
+        if (v is not None and r.alignment is not None and r.insertion is not None
+                and v.alignment is not None and v.insertion is not None):
+            pairs.append((r.alignment, r.insertion, v.alignment, v.insertion))
     if not pairs:
         return None
     n = len(pairs)
@@ -307,6 +307,7 @@ def plot(rows: Sequence[Row], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     entries: list[tuple[str, Sequence[int], Sequence[int], bool]] = []
     for line in table_lines(rows):
@@ -317,9 +318,10 @@ def plot(rows: Sequence[Row], path: Path) -> None:
     height = max(2.5, 0.32 * len(entries) + 1.2)
     fig, axes = plt.subplots(1, 2, figsize=(13, height), sharey=True)
     ys = list(range(len(entries)))[::-1]
-    for ax, column, title in ((axes[0], 1, "Alignment"), (axes[1], 2, "Insertion")):
-        for y, entry in zip(ys, entries, strict=True):
-            counts = entry[column]
+    columns = [e[1] for e in entries], [e[2] for e in entries]
+    for ax, column, title in ((axes[0], columns[0], "Alignment"),
+                              (axes[1], columns[1], "Insertion")):
+        for y, entry, counts in zip(ys, entries, column, strict=True):
             total = sum(counts) or 1
             left = 0.0
             for k, count in enumerate(counts):
@@ -335,7 +337,7 @@ def plot(rows: Sequence[Row], path: Path) -> None:
         ax.set_xlim(0, 1)
         ax.set_xlabel("share of trials")
     axes[0].set_yticks(ys, [e[0] for e in entries], fontsize=7)
-    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours]
+    handles = [Rectangle((0, 0), 1, 1, color=c) for c in colours]
     fig.legend(handles, BIN_LABELS, loc="upper center", ncol=4, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ at most `refresh_hz` times a second, so drawing never bounds the twin's speed.
 
 from __future__ import annotations
 
+import io
 import time
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -157,17 +158,9 @@ def render(model: TreeModel, header: str, max_rows: int | None = None) -> Render
 def render_text(model: TreeModel, header: str, width: int = 100) -> str:
     """The rendered view as plain text (golden snapshots, `bt-gasket show`)."""
     console = Console(width=width, record=True, color_system=None, force_terminal=False,
-                      file=_Null())
+                      file=io.StringIO())
     console.print(render(model, header))
     return console.export_text()
-
-
-class _Null:
-    def write(self, text: str) -> int:
-        return len(text)
-
-    def flush(self) -> None:
-        pass
 
 
 # --- observers ------------------------------------------------------------------------------

@@ -128,7 +128,8 @@ def _side_steps(
         return [(s, None) for s in pts], sorted(pts), [(0.5, 1.0), (0.5, 0.0)]
     if side == short_side:
         quarter = binary_fractions(depth)[1:]
-        places = [(s, None) for s in quarter] + [(0.5, 1), (0.5, 0)]
+        places: list[tuple[float, int | None]] = [(s, None) for s in quarter]
+        places += [(0.5, 1), (0.5, 0)]
         return places, sorted([*quarter, 0.5]), [(0.5, 0.0), (0.5, 1.0)]
     # a medium side: its middle, then its corner that is not placed yet (the far one)
     far = 1.0 if side == (long_side + 1) % 4 else 0.0

@@ -139,11 +139,11 @@ def substitute(root: Behaviour,
     stack: list[tuple[str, Behaviour]] = [(root.name, root)]
     while stack:
         path, node = stack.pop()
-        rule = next((r for r in ordered if r.matches(path)), None)
-        if rule is None:
+        match = next((r for r in ordered if r.matches(path)), None)
+        if match is None:
             stack.extend((f"{path}/{c.name}", c) for c in reversed(node.children))
             continue
-        replacement = rule.build(node)
+        replacement = match.build(node)
         if node is root:
             new_root = replacement
         else:
