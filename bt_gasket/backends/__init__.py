@@ -55,14 +55,17 @@ def config_from_args(args: argparse.Namespace) -> BackendConfig:
     """
     options = importlib.import_module(f"bt_gasket.backends.{args.backend}.options")
     _refuse_unused_flags(args, options)
+    config: BackendConfig  # what every backend's options.config_from_args returns
     if args.backend == "ur5":
         twin = None
         if getattr(args, "ur5_twin", False):
             from bt_gasket.backends.mujoco.options import config_from_args as twin_config
 
             twin = twin_config(args)
-        return options.config_from_args(args, twin=twin)
-    return options.config_from_args(args)
+        config = options.config_from_args(args, twin=twin)
+    else:
+        config = options.config_from_args(args)
+    return config
 
 
 def _refuse_unused_flags(args: argparse.Namespace, options: object) -> None:

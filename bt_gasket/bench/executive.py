@@ -13,6 +13,7 @@ import io
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     repeats = 1 if args.quick else 3
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "bench.jsonl"
-        cases = {
+        cases: dict[str, Callable[[], float]] = {
             "no_view": lambda: _time_run(None, ticks),
             "live_view": lambda: _time_run(_live_view(), ticks),
             "line_view": lambda: _time_run(LineView(Console(file=io.StringIO(), width=120)),

@@ -34,7 +34,9 @@ class Tool:
         self.model = model
         self.params = params
         self.rope_flex = rope_flex
-        body = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+        def body(name: str) -> int:
+            return int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name))
+
         self.mocap = int(model.body_mocapid[body("hand_target")])
         hand_joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
         self.hand_qpos = int(model.jnt_qposadr[hand_joint])

@@ -28,7 +28,7 @@ from bt_gasket.backends.base import (
 )
 from bt_gasket.errors import ConfigError
 
-MOTION_TYPES: dict[str, type] = {
+MOTION_TYPES: dict[str, type[Motion]] = {
     cls.__name__: cls for cls in (MoveTo, Grasp, Release, PressUntil, Slide, Home)
 }
 
