@@ -87,6 +87,14 @@ class Skill(py_trees.behaviour.Behaviour):
         name = key.lstrip("/")
         return self.blackboard.get(name) if self.blackboard.exists(name) else default
 
+    def perceived(self, key: str) -> Any:
+        """The estimate at key (/channel, /gasket); ValueError, which the tick turns into
+        this skill's FAILURE, when nothing was perceived yet."""
+        value = self.read(key)
+        if value is None:
+            raise ValueError(f"no {key}: run perceive first")
+        return value
+
     def write(self, key: str, value: Any) -> None:
         self.blackboard.set(key.lstrip("/"), value, overwrite=True)
 

@@ -53,9 +53,7 @@ class Nudge(MotionSkill):
 
     def motions(self) -> Iterator[Motion]:
         p = self.params
-        channel_est, gasket_est = self.read(bb.CHANNEL), self.read(bb.GASKET)
-        if channel_est is None or gasket_est is None:
-            raise ValueError("no /channel or /gasket: run perceive first")
+        channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
         s, seg = p.channel_s, p.segment
         if s is None:
             plan = self.read(bb.PLAN)

@@ -126,10 +126,7 @@ class PickPlace(MotionSkill):
                          f"step is {getattr(step, 'op', 'missing')}, not pick_place or press")
 
     def compute_target(self) -> Target:
-        channel_est = self.read(bb.CHANNEL)
-        gasket_est = self.read(bb.GASKET)
-        if channel_est is None or gasket_est is None:
-            raise ValueError("no /channel or /gasket: run perceive first")
+        channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
         p = self.params
         spec = channel_def(channel_est.kind)
         channel = ChannelPath.of(channel_est)

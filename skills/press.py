@@ -68,9 +68,7 @@ class Press(MotionSkill):
 
     def motions(self) -> Motions:
         p = self.params
-        channel_est = self.read(bb.CHANNEL)
-        if channel_est is None:
-            raise ValueError("no /channel: run perceive first")
+        channel_est = self.perceived(bb.CHANNEL)
         channel = ChannelPath.of(channel_est)
         s, seg = self.where()
         # keep the 24 mm long jaws off a corner (closed) or the end wall (open channels)

@@ -60,9 +60,7 @@ class Slide(MotionSkill):
 
     def motions(self) -> Motions:
         p = self.params
-        channel_est = self.read(bb.CHANNEL)
-        if channel_est is None:
-            raise ValueError("no /channel: run perceive first")
+        channel_est = self.perceived(bb.CHANNEL)
         a, b, seg = self.span()
         path = ChannelPath.of(channel_est).side_path(a, b, seg)
         direction = path[min(2, len(path) - 1)] - path[0]

@@ -12,6 +12,7 @@ import pytest
 from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
+from bt_gasket.backends.fake import FakeBackend
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning import plan_open
 from bt_gasket.tree import load_tree_string
@@ -84,6 +85,25 @@ def test_plan_without_a_channel_fails_with_the_reason() -> None:
     assert root.status == Status.FAILURE
     failure = get(bb.LAST_FAILURE)
     assert failure.code == "no_channel" and "perceive" in failure.reason
+
+
+@pytest.mark.parametrize(("skill", "known", "missing"), [
+    ("press", (), bb.CHANNEL), ("slide", (), bb.CHANNEL), ("nudge", (), bb.CHANNEL),
+    ("pick_place", (), bb.CHANNEL), ("nudge", (bb.CHANNEL,), bb.GASKET),
+    ("pick_place", (bb.CHANNEL,), bb.GASKET),
+])
+def test_a_motion_skill_before_perception_fails_naming_what_is_missing(
+        skill: str, known: tuple[str, ...], missing: str) -> None:
+    channel, _ = straight_estimate()
+    for key in known:
+        put(key, channel)
+    root = tree(f"  {skill}: {{}}\n")
+    backend = FakeBackend()
+    root.setup(backend=backend)
+    tick_until_done(root)
+    failure = get(bb.LAST_FAILURE)
+    assert root.status == Status.FAILURE and backend.started == []
+    assert failure.reason.endswith(f"ValueError: no {missing}: run perceive first")
 
 
 @pytest.mark.parametrize(("op", "cursor", "expected"), [
