@@ -47,6 +47,8 @@ class ChannelIs(Skill):
                                  "tighter_than")
             return self
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {bb.CHANNEL: "the perceived channel"}
 
     def update(self) -> Status:

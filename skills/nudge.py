@@ -43,6 +43,8 @@ class Nudge(MotionSkill):
         max_angle: float = Field(15.0, gt=0, le=90, description="deg: refuse when the gasket "
                                  "crosses the channel at a steeper angle")
 
+    params: Params
+
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",
@@ -51,9 +53,7 @@ class Nudge(MotionSkill):
 
     def motions(self) -> Iterator[Motion]:
         p = self.params
-        channel_est, gasket_est = self.read(bb.CHANNEL), self.read(bb.GASKET)
-        if channel_est is None or gasket_est is None:
-            raise ValueError("no /channel or /gasket: run perceive first")
+        channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
         s, seg = p.channel_s, p.segment
         if s is None:
             plan = self.read(bb.PLAN)
