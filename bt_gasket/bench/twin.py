@@ -135,6 +135,62 @@ def _sequence(seed: int, quick: bool) -> dict[str, Any]:
     return out
 
 
+# The two ropes the speed figures are measured on: today's default and the fine rope of the
+# fidelity work (121 vertices, E fitted to the same droop at that spacing).
+ROPES: dict[str, dict[str, float]] = {
+    "rope_default": {},
+    "rope_121": {"rope.vertices": 121, "rope.young": 1.07e6},
+}
+RATIO_GOAL = 1.10  # twin CPU / bare mj_step CPU for the same steps, press, slide and transit
+
+
+def _versus_bare(quick: bool, seed: int, overrides: dict[str, float]) -> dict[str, Any]:
+    """Twin against bare mj_step (bench/replay.py) in a press, a slide and a transit."""
+    from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release, Slide
+    from bt_gasket.backends.mujoco import MujocoBackend
+    from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
+    from bt_gasket.backends.mujoco.sampling import along_channel
+    from bt_gasket.bench.replay import versus_bare
+    from bt_gasket.bench.scripted import across, run_motion
+    from bt_gasket.geometry.channels import Pose2D, straight
+
+    reps = 1 if quick else 2
+    n = with_overrides(TwinParams(), overrides).rope.vertices
+    ch = straight()
+    pose = Pose2D(0.0, 0.05, 0.2)
+    twin = MujocoBackend("straight", channel_pose=pose, overrides=overrides,
+                         gasket_xy=along_channel(ch, pose, n, ch.length),
+                         gasket_z=ch.height + 0.0085)
+    p = ch.point_at(0.5, pose)
+    yaw = across(ch.tangent_at(0.5, pose))
+    above = Pose(p[0], p[1], ch.height + 0.01, yaw)
+    run_motion(twin, MoveTo(above))
+    run_motion(twin, Release(width=0.0))
+    out: dict[str, Any] = {"vertices": n}
+    out["press"] = versus_bare(
+        twin, lambda: run_motion(twin, PressUntil(40.0, 0.04, 0.01)), reps)
+    run_motion(twin, MoveTo(above))
+    path = ch.point_at(np.linspace(0.5, 0.6 if quick else 0.7, 20), pose)
+    out["slide"] = versus_bare(
+        twin, lambda: run_motion(twin, Slide.along(path, 20.0, 0.05), limit=60.0), reps)
+    twin.close()
+
+    twin = MujocoBackend("straight", seed=seed, overrides=overrides)
+    points = [(0.3, 0.2), (-0.3, 0.2)] if quick else [(0.3, 0.2), (-0.3, 0.2), (-0.3, -0.2)]
+
+    def transit() -> None:
+        for x, y in points:
+            run_motion(twin, MoveTo(Pose(x, y, 0.08, 0.0), speed=0.1))
+
+    twin.physics.freeze_enabled = False
+    out["transit"] = versus_bare(twin, transit, reps)
+    twin.physics.freeze_enabled = True
+    out["transit_frozen"] = versus_bare(twin, transit, reps)
+    twin.close()
+    out["worst_ratio"] = max(out[k]["ratio"] for k in ("press", "slide", "transit"))
+    return out
+
+
 def _frames(n: int) -> dict[str, float]:
     from bt_gasket.backends.mujoco import MujocoBackend
 
@@ -159,6 +215,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "press_and_slide": _press_and_slide(quick),
         "sequence_binary_plus_like": _sequence(seed, quick),
         "render": _frames(int(n)),
+        "twin_vs_bare": {name: _versus_bare(quick, seed, ov) for name, ov in ROPES.items()},
     }
     figures["goals"] = {
         "contact_rtf": {"goal": GOALS["contact_rtf"], "got": figures["press_and_slide"]["rtf"]},
@@ -166,6 +223,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "sequence_rtf": {"goal": GOALS["sequence_rtf"],
                          "got": figures["sequence_binary_plus_like"]["rtf"]},
         "frame_ms": {"goal": GOALS["frame_ms"], "got": figures["render"]["frame_ms"]},
+        "twin_vs_bare_ratio": {"goal": RATIO_GOAL, "got": max(
+            v["worst_ratio"] for v in figures["twin_vs_bare"].values())},
     }
     figures["note"] = ("rtf: simulated s per CPU s of this process (one core); rtf_wall: per "
                        "wall s; MuJoCo " + _mujoco_version() + ", dt " + _timestep())
