@@ -38,6 +38,7 @@ class _Saved:
         physics.model.body_pos[:] = self.body_pos
         physics.rope.rest[:] = self.rest
         physics.frozen = self.frozen
+        physics.state_written()
         physics.broken = None
         twin._time_debt = self.debt
         twin._motion = None

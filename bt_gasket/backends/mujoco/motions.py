@@ -47,6 +47,17 @@ SLIDE_DROP = 0.012  # m the slide may sink below its first-contact height
 SLIDE_TURN_IN_PLACE = 0.2  # rad of yaw error above which a slide turns before moving on
 
 
+def _norm(v: np.ndarray) -> float:
+    """|v| as np.linalg.norm computes it for a 1-D vector (sqrt of v.v), bit for bit, at a
+    fraction of its per-call cost (this runs every physics step)."""
+    return math.sqrt(float(v.dot(v)))
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """np.clip for one number, bit for bit, without the array round trip."""
+    return float(min(max(x, lo), hi))
+
+
 class Controller(MotionHandleBase):
     """A motion in progress and its handle; subclasses implement `control(physics)` for one
     physics step."""
@@ -95,7 +106,7 @@ class Path(Controller):
         while self.waypoints and budget > 0:
             target, target_yaw = self.waypoints[0]
             delta = target - self.pos
-            dist = float(np.linalg.norm(delta))
+            dist = _norm(delta)
             dyaw = _wrap(target_yaw - self.yaw)
             need = max(dist / self.speed, abs(dyaw) / YAW_RATE)
             if need <= budget:
@@ -111,8 +122,9 @@ class Path(Controller):
         physics.tool.command(physics.data, self.pos, self.yaw)
         # A move straight up backs away from whatever presses on the tool (a press that
         # overshot its threshold), so the protective stop must not hold the tool there.
-        backing_off = bool(self.waypoints) and self._rising(physics)
-        if physics.tool_force_exceeds(self.max_force) and not backing_off:
+        # (The force first: it is free while nothing touches the tool.)
+        if (physics.tool_force_exceeds(self.max_force)
+                and not (self.waypoints and self._rising(physics))):
             here = physics.tool.position(physics.data)
             physics.tool.command(physics.data, here, physics.tool.yaw(physics.data))
             self.info.update({"contact_force": physics.tcp_force()})
@@ -176,10 +188,10 @@ class Press(Controller):
         self.peak = 0.0
 
     def control(self, physics: TwinPhysics) -> None:
-        force = float(np.linalg.norm(physics.tool.force(physics.data)))
+        force = _norm(physics.tool.force(physics.data))
         self.peak = max(self.peak, force)
         travel = self.start_z - float(self.pos[2])
-        z = float(physics.tool.position(physics.data)[2])
+        z = float(physics.data.qpos[physics.tool.hand_qpos + 2])
         if force >= self.motion.force_n:
             self.info.update({"contact_z": z, "peak_force": self.peak, "travel": travel})
             self.succeed(f"press reached {force:.1f} N at z={z * 1000:.1f} mm")
@@ -217,7 +229,7 @@ class SlideControl(Controller):
         self.peak = 0.0
 
     def _yaw_at(self, d: float, current: float) -> float:
-        i = int(np.clip(np.searchsorted(self.cum, d, side="right") - 1, 0, len(self.path) - 2))
+        i = min(max(int(np.searchsorted(self.cum, d, side="right")) - 1, 0), len(self.path) - 2)
         t = self.path[i + 1] - self.path[i]
         across = math.atan2(t[1], t[0]) + math.pi / 2
         # Parallel jaws are symmetric: of the two yaws across the path, take the nearer.
@@ -268,12 +280,12 @@ class SlideControl(Controller):
             self.forces.append(fz)
             # Turn at most YAW_RATE; at a sharp bend, stop advancing until the jaws are across.
             dyaw = _wrap(self._yaw_at(self.along, self.yaw) - self.yaw)
-            self.yaw += float(np.clip(dyaw, -YAW_RATE * dt, YAW_RATE * dt))
+            self.yaw += _clip(dyaw, -YAW_RATE * dt, YAW_RATE * dt)
             if abs(dyaw) < SLIDE_TURN_IN_PLACE:
                 self.along = min(self.along + self.motion.speed * dt, float(self.cum[-1]))
                 self.pos[:2] = self._point_at(self.along)
             z = self.pos[2] + SLIDE_GAIN * (fz - target) * dt
-            self.pos[2] = float(np.clip(z, self.contact_z - SLIDE_DROP, self.contact_z + 0.02))
+            self.pos[2] = _clip(z, self.contact_z - SLIDE_DROP, self.contact_z + 0.02)
             if self.along >= self.cum[-1] and abs(dyaw) < SLIDE_TURN_IN_PLACE:
                 self._finish(physics, "", ok=True)
                 return

@@ -79,6 +79,15 @@ class TwinPhysics:
         self._bad_qacc = 0
         self.attached_vertex: int | None = None
         self.stats = {"steps": 0, "frozen_steps": 0}
+        # Views into MjData, whose buffers live as long as it does: the per-step checks read
+        # them without a pybind attribute lookup each time.
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
+        self._warnings = self.data.warning.number
+        self._hand_z = self.tool.hand_qpos + 2
+        self._mocap = self.tool.mocap
+        # The freeze floor (rope top or rim, plus the clearance) while the rope has not moved.
+        self._floor: float | None = None
 
     @property
     def time(self) -> float:
@@ -93,6 +102,12 @@ class TwinPhysics:
         self.tool.set_jaws(self.data, half_opening)
         self.tool.snap_to_command(self.data)
         mujoco.mj_forward(self.model, self.data)
+        self._floor = None
+
+    def state_written(self) -> None:
+        """Call after writing qpos from outside (a restored snapshot): drops what the freeze
+        check keeps while the rope does not move."""
+        self._floor = None
 
     def tcp_pose(self) -> Pose:
         p = self.tool.position(self.data)
@@ -102,8 +117,14 @@ class TwinPhysics:
         return float(np.linalg.norm(self.tool.force(self.data)))
 
     def tool_force_exceeds(self, limit: float) -> bool:
-        """Cheap check for the protective stop: skipped while frozen (nothing touches)."""
-        return not self.frozen and self.data.ncon > 0 and self.tcp_force() > limit
+        """Cheap check for the protective stop: skipped while frozen (nothing touches), and
+        the force is only summed when some contact involves the tool."""
+        return not self.frozen and self.tool_in_contact() and self.tcp_force() > limit
+
+    def tool_in_contact(self) -> bool:
+        """Whether any contact of the last physics step involves a tool geom."""
+        d = self.data
+        return d.ncon > 0 and bool(self.tool.is_tool[d.contact.geom].any())
 
     def rope_points(self) -> np.ndarray:
         return self.rope.positions(self.data)
@@ -134,11 +155,17 @@ class TwinPhysics:
 
     def _step_physics(self) -> None:
         self.frozen = False
+        self._floor = None
         mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
         if self.plasticity is not None:
             self.plasticity.step(self.data)
         self.stats["steps"] += 1
-        self._check_health()
+        # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
+        # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
+        if (self._warnings[mujoco.mjtWarning.mjWARN_BADQACC] > self._bad_qacc
+                or not float(np.abs(self._qvel).max()) < MAX_SPEED
+                or not math.isfinite(float(self._qpos.sum()))):
+            self._check_health()
 
     def _frozen_step(self) -> None:
         if not self.frozen:
@@ -154,10 +181,11 @@ class TwinPhysics:
             return False
         if not self.frozen and self.rope.max_speed(self.data) > SETTLE_SPEED:
             return False
-        tool_z = min(self.tool.position(self.data)[2], self.tool.commanded(self.data)[0][2])
-        rope_top = float(self.rope.positions(self.data)[:, 2].max()) + self.params.rope.radius
-        floor = max(rope_top, self.channel.height) + FREEZE_CLEARANCE
-        if tool_z < floor:
+        tool_z = min(self._qpos[self._hand_z], self.data.mocap_pos[self._mocap, 2])
+        if self._floor is None:  # the rope moves only in physics steps (and place())
+            rope_top = float(self.rope.positions(self.data)[:, 2].max()) + self.params.rope.radius
+            self._floor = max(rope_top, self.channel.height) + FREEZE_CLEARANCE
+        if tool_z < self._floor:
             return False
         # A held rope hangs from the jaws: physics must run whenever they touch it.
         return self.frozen or not self.tool.touches_rope(self.data)
