@@ -21,6 +21,7 @@ def test_bench_twin_reports_its_figures(capsys: pytest.CaptureFixture[str]) -> N
     assert contact["press_force_n"] >= 40.0
     assert contact["slide_force_n"] == pytest.approx(20.0, abs=5.0)
     assert figures["render"]["frames"] == 3 and figures["render"]["frame_ms"] > 0
-    assert set(figures["goals"]) == {"contact_rtf", "transit_rtf", "sequence_rtf", "frame_ms"}
+    assert set(figures["goals"]) == {"contact_rtf", "transit_rtf", "sequence_rtf", "frame_ms",
+                                     "twin_vs_bare_ratio"}
     # the frozen rope must not change what a transit simulates
     assert figures["transit_frozen"]["sim_s"] == figures["transit_physics"]["sim_s"]

@@ -85,13 +85,14 @@ def versus_bare(twin: Any, phase: Callable[[], Any], reps: int = 2) -> dict[str,
     frozen = twin.physics.stats["frozen_steps"] - saved.stats["frozen_steps"]
     twin_cpu, bare_cpu = [], []
     same = True
+    bare_end = end
     for _ in range(max(reps, 1)):
         saved.restore(twin)
         t0 = time.process_time()
         phase()
         twin_cpu.append(time.process_time() - t0)
         same = same and bool(np.array_equal(twin.physics.data.qpos, end.qpos))
-        cpu, _ = _bare(twin.physics.model, saved.data, inputs)
+        cpu, bare_end = _bare(twin.physics.model, saved.data, inputs)
         bare_cpu.append(cpu)
     best_twin, best_bare = min(twin_cpu), min(bare_cpu)
     sim = len(inputs) * twin.physics.dt
@@ -102,4 +103,7 @@ def versus_bare(twin: Any, phase: Callable[[], Any], reps: int = 2) -> dict[str,
         "twin_us_per_step": round(best_twin / max(len(inputs), 1) * 1e6, 1),
         "bare_us_per_step": round(best_bare / max(len(inputs), 1) * 1e6, 1),
         "repeatable": same,
+        # Without frozen steps the twin is mj_step on these inputs and nothing else: the
+        # replay must end in the very same state.
+        "replay_matches": bool(np.array_equal(bare_end.qpos, end.qpos)),
     }

@@ -3,7 +3,8 @@
 Runs real trials (trees/binary_plus.yaml, with recovery, or the first strategy tree found, on the
 twin) with the local executor and `--jobs` workers, n per channel (2 by default, 1 with
 --quick), seeds from --seed, into a temporary results folder, and projects the time of the
-paper's 90-trial table at the measured rate.
+paper's 90-trial table at the measured rate, and of the 180-trial one (those 90 procedural
+trials plus the recovery trees' 90) that the speed goal is set on.
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ def run(args: argparse.Namespace) -> dict:
         "batch_wall_s": round(report.wall_time, 1),
         "trials_per_hour": round(rate, 1),
         "table_90_trials_min": round(90 / rate * 60, 1) if rate else None,
+        "table_180_trials_min": round(180 / rate * 60, 1) if rate else None,
         "crashed": len(report.crashed),
         "lost": len(report.lost),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "

@@ -215,7 +215,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "press_and_slide": _press_and_slide(quick),
         "sequence_binary_plus_like": _sequence(seed, quick),
         "render": _frames(int(n)),
-        "twin_vs_bare": {name: _versus_bare(quick, seed, ov) for name, ov in ROPES.items()},
+        # --quick: today's rope only (the fine one costs 2-4x per contact step)
+        "twin_vs_bare": {name: _versus_bare(quick, seed, ov) for name, ov in ROPES.items()
+                         if not quick or not ov},
     }
     figures["goals"] = {
         "contact_rtf": {"goal": GOALS["contact_rtf"], "got": figures["press_and_slide"]["rtf"]},

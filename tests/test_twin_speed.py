@@ -1,0 +1,96 @@
+"""The twin's speed-ups change nothing it simulates: stepping is exactly mj_step on the
+commanded inputs, the one-pass health check still catches a runaway body, the freeze still
+lets go when the rope comes near the tool, and the benches report the speed figures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.backends.mujoco.sampling import along_channel
+from bt_gasket.bench.replay import versus_bare
+from bt_gasket.bench.scripted import across, run_motion
+from bt_gasket.cli import main
+from bt_gasket.errors import SimulationDivergedError
+from bt_gasket.geometry.channels import Pose2D, straight
+
+pytestmark = pytest.mark.twin
+
+
+def _on_mouth() -> tuple[MujocoBackend, Pose]:
+    ch = straight()
+    pose = Pose2D(0.0, 0.05, 0.2)
+    n = TwinParams().rope.vertices
+    twin = MujocoBackend("straight", channel_pose=pose,
+                         gasket_xy=along_channel(ch, pose, n, ch.length),
+                         gasket_z=ch.height + 0.0085)
+    p = ch.point_at(0.5, pose)
+    above = Pose(p[0], p[1], ch.height + 0.01, across(ch.tangent_at(0.5, pose)))
+    run_motion(twin, MoveTo(above))
+    run_motion(twin, Release(width=0.0))
+    return twin, above
+
+
+def test_a_press_is_bare_mj_step_on_its_inputs_bit_for_bit() -> None:
+    twin, _ = _on_mouth()
+    with twin:
+        figures = versus_bare(twin, lambda: run_motion(twin, PressUntil(40.0, 0.04, 0.01)),
+                              reps=1)
+        assert twin.physics.tcp_force() > 30.0  # it did press
+    assert figures["steps"] > 100 and figures["frozen_steps"] == 0
+    assert figures["repeatable"] and figures["replay_matches"]
+    assert figures["ratio"] > 0 and figures["twin_cpu_s"] > 0 and figures["bare_cpu_s"] > 0
+
+
+def test_the_one_pass_health_check_still_stops_a_runaway_body_and_spares_a_spin() -> None:
+    with MujocoBackend("straight", seed=0, freeze=False) as twin:  # every step is physics
+        physics = twin.physics
+        rope = physics.rope
+        twist = np.setdiff1d(rope.dofs, (rope.qvel_adr[:, None] + np.arange(3)).ravel())
+        physics.data.qvel[twist[len(twist) // 2]] = 1000.0  # fast but harmless
+        twin.advance(physics.dt)
+        physics.check_usable()
+        assert np.abs(physics.data.qvel).max() > 20.0  # so the full check ran, and passed
+    with MujocoBackend("straight", seed=0, freeze=False) as twin:
+        physics = twin.physics
+        physics.data.qvel[physics.rope.qvel_adr[5] + 2] = 50.0  # a vertex flung at 50 m/s
+        with pytest.raises(SimulationDivergedError, match="twin diverged"):
+            for _ in range(5):
+                twin.advance(physics.dt)
+        with pytest.raises(SimulationDivergedError):
+            twin.advance(physics.dt)  # and the state stays unusable
+
+
+def test_the_freeze_lets_go_when_the_rope_is_laid_under_the_tool() -> None:
+    with MujocoBackend("straight", seed=0) as twin:
+        physics = twin.physics
+        run_motion(twin, MoveTo(Pose(0.0, 0.0, 0.08, 0.0), speed=0.1))
+        twin.advance(0.1)
+        assert physics.frozen
+        # the rope laid 5 mm under the hovering tool: the cached floor must not keep it frozen
+        points = physics.rope_points()
+        points[:, 0] += -points[:, 0].mean()
+        points[:, 1] += -points[:, 1].mean()
+        points[:, 2] = 0.08 - 0.005 - physics.params.rope.radius
+        physics.place(points, physics.tcp_pose(), physics.params.gripper.open_width / 2)
+        steps = physics.stats["steps"]
+        twin.advance(0.02)
+        assert not physics.frozen and physics.stats["steps"] > steps
+
+
+def test_bench_trials_projects_the_180_trial_table(tmp_path: Path, capsys,
+                                                     monkeypatch) -> None:
+    tree = tmp_path / "quick.yaml"
+    tree.write_text("version: 1\nroot:\n  py_trees.behaviours:Success: {name: done}\n")
+    monkeypatch.setenv("BT_GASKET_BENCH_TREE", str(tree))
+    assert main(["bench", "trials", "--json", "-n", "1", "--jobs", "1"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    projected = 180 / figures["trials_per_hour"] * 60
+    assert abs(figures["table_180_trials_min"] - projected) <= 0.05 * projected + 0.1
+    assert figures["table_180_trials_min"] > figures["table_90_trials_min"]
