@@ -78,8 +78,9 @@ def test_yield_curvature_is_a_twin_parameter() -> None:
     add_arguments(parser.add_argument_group("twin"))
     args = parser.parse_args(["--twin-param", "rope.yield_curvature=20", "--seed", "1"])
     twin = create(args)
-    assert twin.plasticity is not None
-    assert twin.plasticity.yield_bend == pytest.approx(20.0 * twin.plasticity.spacing)
+    plastic = twin.physics.plasticity
+    assert plastic is not None
+    assert plastic.yield_bend == pytest.approx(20.0 * plastic.spacing)
     twin.close()
     with pytest.raises(ConfigError, match="must be a finite number >= 0"):
         create(parser.parse_args(["--twin-param", "rope.yield_curvature=-1"]))

@@ -40,16 +40,19 @@ def test_the_fine_rope_droops_as_todays_rope() -> None:
     assert droop(fine) == pytest.approx(today, rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="open: the 0.15 mm interference fit still squeezes a "
-                   "seated 121-vertex rope with about 190 N summed over the walls")
 def test_a_seated_rope_at_rest_is_not_jammed() -> None:
+    """A rope seated round the trapezoid whose bends have crept into the groove's shape (the
+    plastic rope's rest shape relaxed to it) is held by the soft squeeze of its interference
+    fit, not jammed: the walls push on it with less than its weight times ten."""
     ch = channel_def("trapezoid")
     pose = Pose2D(0.0, 0.05, 0.2)
-    params = with_overrides(TwinParams(), FINE)
+    params = with_overrides(TwinParams(), FINE | {"rope.yield_curvature": 20.0})
     xy = lay_along_groove(ch, pose, 121, params.rope.length, start_s=0.1)
     twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
                          gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,
                          settle=False, freeze=False)
+    assert twin.physics.plasticity is not None
+    twin.physics.plasticity.relax(twin.data)
     twin.advance(1.0)
     import mujoco  # after bt_gasket, which sets MUJOCO_GL=egl
 
@@ -60,8 +63,8 @@ def test_a_seated_rope_at_rest_is_not_jammed() -> None:
     total = 0.0
     for i in range(d.ncon):
         c = d.contact[i]
-        if (c.flex[0] == twin.rope.flex_id and c.geom[1] in walls) or (
-                c.flex[1] == twin.rope.flex_id and c.geom[0] in walls):
+        if (c.flex[0] == twin.physics.rope.flex_id and c.geom[1] in walls) or (
+                c.flex[1] == twin.physics.rope.flex_id and c.geom[0] in walls):
             mujoco.mj_contactForce(m, d, i, force)
             total += abs(force[0])
     insertion = float(twin.summary()["insertion"])

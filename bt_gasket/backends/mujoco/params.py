@@ -74,6 +74,14 @@ class SolverParams:
     # equal-priority pairs average them; the rope's edge constraints use the same solref.
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
+    # The channel's contacts (walls, floor, corner pieces; the channel's priority makes them
+    # govern every pair it is in): the braid is compliant across its section, so the 0.15 mm
+    # interference of rope.radius is taken by a soft layer that stiffens to the contacts'
+    # 0.999 over 3 mm. With the stiff contacts above a seated rope pressed on the walls with
+    # 138 N (its rest shape relaxed to the groove); with this 3.6 N, under the 0.64 N
+    # weight times ten, while a rope laid on the mouth still rests 2.3 mm into it (friction
+    # 0.3 on the squeeze holds it) and a 40 N press still seats it.
+    wall_solimp: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
     impratio: float = 10.0
 
 
@@ -126,7 +134,8 @@ class TwinParams:
 def with_overrides(params: TwinParams, overrides: dict[str, Any]) -> TwinParams:
     """TwinParams with dotted overrides such as {"rope.young": 1e5, "friction.table": 0.5}.
 
-    For a tuple setting (solver.solref, solver.solimp) the value replaces its first element.
+    For a tuple setting (solver.solref, solver.solimp, solver.wall_solimp) the value replaces
+    its first element.
     """
     groups = {f.name: getattr(params, f.name) for f in fields(params)}
     for key, value in overrides.items():

@@ -82,6 +82,14 @@ class BendPlasticity:
         _, psi = _turns(self.rope.rest)
         return np.linalg.norm(psi, axis=1) / self.spacing
 
+    def relax(self, data: mujoco.MjData) -> None:
+        """Take the current shape as the rest shape: a braid left in a shape for a while
+        (pressed into a groove, coiled) creeps into it, so it holds it with no bend stress."""
+        x = self.rope.positions(data)
+        self.model.body_pos[self.rope.vertex_bodies] = x
+        self.rope.rest[:] = x
+        self.rope.set_positions_keep_velocity(data, x)
+
     def step(self, data: mujoco.MjData) -> bool:
         """After mj_step: yield where needed; True when the rest shape moved."""
         rest = self.rope.rest

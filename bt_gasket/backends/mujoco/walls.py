@@ -268,15 +268,19 @@ def _f(values: tuple[float, ...] | list[float] | np.ndarray) -> str:
     return " ".join(f"{float(v):.6g}" for v in values)
 
 
-def channel_mjcf(channel: ChannelDef, pose: Pose2D, friction: float) -> tuple[str, str]:
+def channel_mjcf(channel: ChannelDef, pose: Pose2D, friction: float,
+                 solimp: tuple[float, ...] | None = None) -> tuple[str, str]:
     """(asset XML, worldbody geom XML) of the channel body.
 
     priority 1: the channel's own friction governs every pair it is in (rope and jaws sliding
-    on the rim), instead of the larger of the two.
+    on the rim), instead of the larger of the two; so do its solimp (params.py, wall_solimp:
+    the braid's soft section layer) where one is given.
     """
     assets: list[str] = []
     geoms: list[str] = []
     common = f'material="channel" friction="{friction} 0.005 0.0001" priority="1"'
+    if solimp is not None:
+        common += f' solimp="{_f(solimp)}"'
     for i, piece in enumerate(channel_pieces(channel, pose)):
         if isinstance(piece, Box):
             quat = (math.cos(piece.yaw / 2), 0.0, 0.0, math.sin(piece.yaw / 2))
