@@ -106,10 +106,7 @@ def test_press_to_40n_seats_the_gasket_near_the_press_point(on_mouth: dict) -> N
     point = ch.point_at(PRESS_S, POSE)
     dist = np.linalg.norm(v[:, :2] - point, axis=1)
     assert inserted[np.argmin(dist)], "the vertex under the press is not seated"
-    # The soft section layer lets a 40 N press seat a stretch of about 10 cm round its point
-    # (5 cm each side), not the whole rope: the press stays local.
-    assert dist[inserted].max() <= 0.06, "seated vertices far from the press point"
-    assert not inserted[dist > 0.1].any()
+    assert dist[inserted].max() <= 0.03, "seated vertices far from the press point"
 
 
 def test_twenty_newton_slide_holds_its_force_within_five_newtons(on_mouth: dict) -> None:

@@ -3,12 +3,14 @@ calibrated 41-vertex rope, and seated without being jammed."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.calibration import droop as grid_droop
-from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
+from bt_gasket.backends.mujoco.params import SOFT_SECTION, TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
 
@@ -46,7 +48,10 @@ def test_a_seated_rope_at_rest_is_not_jammed() -> None:
     fit, not jammed: the walls push on it with less than its weight times ten."""
     ch = channel_def("trapezoid")
     pose = Pose2D(0.0, 0.05, 0.2)
-    params = with_overrides(TwinParams(), FINE | {"rope.yield_curvature": 20.0})
+    base = TwinParams()
+    base = dataclasses.replace(base, solver=dataclasses.replace(base.solver,
+                                                                wall_solimp=SOFT_SECTION))
+    params = with_overrides(base, FINE | {"rope.yield_curvature": 20.0})
     xy = lay_along_groove(ch, pose, 121, params.rope.length, start_s=0.1)
     twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
                          gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,

@@ -75,14 +75,18 @@ class SolverParams:
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
     # The channel's contacts (walls, floor, corner pieces; the channel's priority makes them
-    # govern every pair it is in): the braid is compliant across its section, so the 0.15 mm
-    # interference of rope.radius is taken by a soft layer that stiffens to the contacts'
-    # 0.999 over 3 mm. With the stiff contacts above a seated rope pressed on the walls with
-    # 138 N (its rest shape relaxed to the groove); with this 3.6 N, under the 0.64 N
-    # weight times ten, while a rope laid on the mouth still rests 2.3 mm into it (friction
-    # 0.3 on the squeeze holds it) and a 40 N press still seats it.
-    wall_solimp: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
+    # govern every pair it is in). Stiff by default, as before; SOFT_SECTION (below) is the
+    # braid's section compliance, which un-jams a seated rope but is not yet the default:
+    # with it the Binary tree on the straight channel ran out of time (36 recoveries).
+    wall_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
     impratio: float = 10.0
+
+
+# The braid is compliant across its section, so the 0.15 mm interference of rope.radius is
+# taken by a soft layer that stiffens to 0.999 over 3 mm: a seated rope at rest (bends relaxed)
+# is squeezed with 3.6 N summed instead of 138 N, under its 0.64 N weight times ten, while a
+# rope laid on the mouth still rests 2.3 mm into it and a 40 N press still seats it.
+SOFT_SECTION: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
