@@ -42,6 +42,8 @@ class DiffusionPolicy(Skill):
         idle_motion: float = Field(0.002, ge=0, description="m a chunk must move the tool")
         image_size: int = Field(96, ge=16, le=640, description="px, as the policy was trained")
 
+    params: Params
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.policy: Any = None
@@ -69,11 +71,12 @@ class DiffusionPolicy(Skill):
 
     def _observe(self) -> dict[str, np.ndarray]:
         from bt_gasket.learning import observation as obs
+        from bt_gasket.learning.dataset import ENV_NAMES
 
         backend = self.require_backend()
         frame = backend.capture("overhead")
         env = (obs.perceived_state(frame) if self.policy.obs == "lowdim"
-               else np.zeros(len(obs.ENV_NAMES), np.float32))
+               else np.zeros(len(ENV_NAMES), np.float32))
         return {"image": obs.resize(frame.image, self.params.image_size),
                 "state": obs.proprio(backend), "env": env}
 

@@ -11,6 +11,10 @@ import argparse
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from bt_gasket.geometry.channels import ChannelDef
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,7 +57,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def describe(definition) -> dict:  # definition: ChannelDef
+def describe(definition: ChannelDef) -> dict[str, Any]:
     """The figures of one channel, in millimetres."""
     bend = definition.tightest_bend
     return {
@@ -70,7 +74,7 @@ def describe(definition) -> dict:  # definition: ChannelDef
     }
 
 
-def write_thumbnail(definition, path: Path, size: int = 320) -> None:  # definition: ChannelDef
+def write_thumbnail(definition: ChannelDef, path: Path, size: int = 320) -> None:
     """A top view: the body (grey), the centreline (white), its start (green), corners (red)."""
     import cv2
     import numpy as np

@@ -78,7 +78,7 @@ def _stats(values: np.ndarray, image: bool) -> dict[str, list[Any]]:
     if image:
         v = values.astype(np.float64) / 255.0
         axes: tuple[int, ...] = (0, 1, 2)
-        shape = (3, 1, 1)
+        shape: tuple[int, ...] = (3, 1, 1)
     else:
         v = values.astype(np.float64).reshape(len(values), -1)
         axes = (0,)
@@ -120,6 +120,8 @@ def encode_png(image: np.ndarray) -> bytes:
 
 def decode_png(data: bytes) -> np.ndarray:
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None:  # OpenCV returns None for bytes that are no image
+        raise ValueError("PNG decoding failed")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
@@ -239,7 +241,7 @@ def read_info(root: str | Path) -> dict[str, Any]:
     path = Path(root) / "meta" / "info.json"
     if not path.is_file():
         raise ConfigError(f"{root}: not a LeRobot dataset (no meta/info.json)")
-    info = json.loads(path.read_text())
+    info: dict[str, Any] = json.loads(path.read_text())
     if info.get("codebase_version") != CODEBASE_VERSION:
         raise ConfigError(f"{root}: dataset version {info.get('codebase_version')!r}, "
                           f"expected {CODEBASE_VERSION}")

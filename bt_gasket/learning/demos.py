@@ -57,13 +57,14 @@ class NoisyBackend:
 
     def start(self, motion: Motion) -> MotionHandle:
         n = self.noise
-        noisy = isinstance(motion, MoveTo) and n.p > 0 and self.rng.random() < n.p
-        if noisy:
+        noisy = False
+        if isinstance(motion, MoveTo) and n.p > 0 and self.rng.random() < n.p:
+            noisy = True
             p = motion.pose
             dx, dy = self.rng.normal(0.0, n.xy, 2)
             motion = MoveTo(Pose(p.x + dx, p.y + dy, p.z, p.yaw + self.rng.normal(0.0, n.yaw)),
                             motion.speed)
-        handle = self._backend.start(motion)
+        handle: MotionHandle = self._backend.start(motion)  # the wrapped Backend's start
         self._perturbed = handle if noisy else None
         self.perturbed_motions += noisy
         return handle
@@ -146,12 +147,14 @@ def fixed_pose() -> tuple[float, float, float]:
 def record_one(settings: DemoSettings, seed: int) -> tuple[Episode | None, dict[str, Any]]:
     """Run the demonstrator once; its episode and what to log about it."""
     from bt_gasket.backends import MujocoConfig, make_backend
+    from bt_gasket.backends.mujoco.backend import MujocoBackend
     from bt_gasket.evaluation.truth import score
     from bt_gasket.executive import run_tree
     from bt_gasket.tree import load_tree
 
     pose = fixed_pose() if settings.pose == "fixed" else None
     twin = make_backend(MujocoConfig(channel=settings.channel, seed=seed, channel_pose=pose))
+    assert isinstance(twin, MujocoBackend)  # a MujocoConfig builds the twin, with its truth
     try:
         noisy = NoisyBackend(twin, settings.noise, np.random.default_rng([seed, 15]))
         recorder = DemoRecorder(noisy, settings.rate, settings.image_size)

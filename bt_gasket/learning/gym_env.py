@@ -13,7 +13,7 @@ and is truncated at the paper's 10-minute limit.
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -30,7 +30,10 @@ ENV_ID = "bt_gasket/GasketInsertion-v0"
 class GasketInsertionEnv(gymnasium.Env):
     """Insert the gasket on the twin, one 0.1 s servo target per step."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": obs.RATE_HZ}
+    # an instance attribute in gymnasium.Env, so no ClassVar here
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"],  # noqa: RUF012
+                                "render_fps": obs.RATE_HZ}
+    action_space: spaces.Box  # Env declares Space; this env's is a Box (low and high used)
 
     def __init__(self, channel: str = "straight", pose: str = "fixed",
                  image_size: int = obs.IMAGE_SIZE, lowdim: bool = False,
@@ -132,7 +135,8 @@ class GasketInsertionEnv(gymnasium.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.backend is None:
             return None
-        return self.backend.capture("overhead").image
+        image: np.ndarray = self.backend.capture("overhead").image
+        return image
 
     def close(self) -> None:
         if self.backend is not None:
@@ -141,4 +145,5 @@ class GasketInsertionEnv(gymnasium.Env):
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(ENV_ID, entry_point=GasketInsertionEnv)
+    # by name (module:attr) as gymnasium's EnvCreator type wants; it loads this same class
+    gymnasium.register(ENV_ID, entry_point=f"{__name__}:GasketInsertionEnv")

@@ -62,7 +62,8 @@ class ImageEncoder(nn.Module):
         self.out = nn.Linear(2 * cin, out_dim)
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
-        return self.out(self.keypoints(self.conv(image)))
+        features: torch.Tensor = self.out(self.keypoints(self.conv(image)))
+        return features
 
 
 class SinusoidalEmbedding(nn.Module):
@@ -84,7 +85,8 @@ class ConvBlock1d(nn.Module):
                                    nn.GroupNorm(groups, cout), nn.Mish())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.block(x)
+        y: torch.Tensor = self.block(x)
+        return y
 
 
 class FiLMResBlock1d(nn.Module):
@@ -101,7 +103,8 @@ class FiLMResBlock1d(nn.Module):
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
         scale, bias = self.film(cond).unsqueeze(-1).chunk(2, dim=1)
         h = scale * self.first(x) + bias
-        return self.second(h) + self.skip(x)
+        y: torch.Tensor = self.second(h) + self.skip(x)
+        return y
 
 
 class ConditionalUnet1D(nn.Module):
@@ -140,13 +143,18 @@ class ConditionalUnet1D(nn.Module):
         c = torch.cat([self.step_embed(k), cond], dim=-1)
         h = x.transpose(1, 2)
         skips = []
-        for first, second, down in self.down:
+        for level in self.down:
+            assert isinstance(level, nn.ModuleList)  # __init__ made each level one
+            first, second, down = level
             h = second(first(h, c), c)
             skips.append(h)
             h = down(h)
         for block in self.mid:
             h = block(h, c)
-        for first, second, up in self.up:
+        for level in self.up:
+            assert isinstance(level, nn.ModuleList)  # __init__ made each level one
+            first, second, up = level
             h = torch.cat([h, skips.pop()], dim=1)
             h = up(second(first(h, c), c))
-        return self.final(h).transpose(1, 2)
+        eps: torch.Tensor = self.final(h).transpose(1, 2)
+        return eps

@@ -17,9 +17,17 @@ from bt_gasket.errors import ConfigError
 class Policy(Protocol):
     """What the skill and the env need of a policy: its windows and `predict`."""
 
-    n_obs_steps: int
-    n_action_steps: int
-    obs: str  # "image" or "lowdim": which observations predict needs
+    # read-only: a plain attribute or a property (TrainedPolicy's) both fit
+    @property
+    def n_obs_steps(self) -> int: ...
+
+    @property
+    def n_action_steps(self) -> int: ...
+
+    @property
+    def obs(self) -> str:
+        """"image" or "lowdim": which observations predict needs."""
+        ...
 
     def predict(self, history: Sequence[Mapping[str, np.ndarray]]) -> np.ndarray:
         """n_obs_steps observations (oldest first; keys image, state, env) -> (horizon, 5)

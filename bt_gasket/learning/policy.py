@@ -52,6 +52,9 @@ class PolicyConfig:
 class Normalizer(nn.Module):
     """Per dimension x -> scale * x + offset onto [-1, 1] over the data's [min, max]."""
 
+    scale: torch.Tensor  # buffers, registered in __init__
+    offset: torch.Tensor
+
     def __init__(self, low: Sequence[float], high: Sequence[float]) -> None:
         super().__init__()
         lo = torch.as_tensor(np.asarray(low, np.float32))
@@ -118,7 +121,7 @@ class DiffusionPolicy(nn.Module):
         noise = torch.randn(x0.shape, generator=generator)
         k = torch.randint(0, self.schedule.steps, (b,), generator=generator)
         pred = self.unet(self.schedule.add_noise(x0, noise, k), k, self.condition(batch))
-        err = ((pred - noise) ** 2).mean(dim=-1)
+        err: torch.Tensor = ((pred - noise) ** 2).mean(dim=-1)
         mask = batch.get("mask")
         if mask is None:
             return err.mean()
@@ -165,7 +168,8 @@ class TrainedPolicy:
     def predict(self, history: Sequence[Mapping[str, np.ndarray]]) -> np.ndarray:
         batch = {key: torch.as_tensor(np.stack([h[key] for h in history]))[None]
                  for key in history[0]}
-        return self.model.sample(batch, self.generator)[0].numpy()
+        actions: np.ndarray = self.model.sample(batch, self.generator)[0].numpy()
+        return actions
 
 
 def save_policy(path: str | Path, model: DiffusionPolicy, **extra: Any) -> None:

@@ -178,7 +178,10 @@ class _Loader(yaml.SafeLoader):
         super().__init__(text)
 
     def compose_node(self, parent: Any, index: Any) -> Any:
-        event = self.peek_event() if self.check_event(yaml.AliasEvent) else None
+        event = None
+        if self.check_event(yaml.AliasEvent):
+            # types-PyYAML leaves Parser.peek_event unannotated (it returns the next Event)
+            event = self.peek_event()  # type: ignore[no-untyped-call]
         node = super().compose_node(parent, index)
         if event is not None:
             self.alias_marks[_slot(parent, index)] = event.start_mark

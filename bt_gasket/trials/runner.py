@@ -16,8 +16,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from bt_gasket.evaluation.truth import judge
-from bt_gasket.trials.records import VisionScore, bin_label, json_safe
+from bt_gasket.evaluation.truth import bin_label, judge
+from bt_gasket.evaluation.vision import VisionScore
+from bt_gasket.trials.records import json_safe
 from bt_gasket.trials.tasks import TrialTask
 
 CAMERAS = ("overhead", "front")
