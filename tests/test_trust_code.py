@@ -120,6 +120,7 @@ def test_the_custom_recovery_example_still_builds_its_tree() -> None:
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
     example.register()  # the Python API: trusted by definition
-    root = load_tree_string(example.TREE, file="custom_recovery.py:TREE", base=example.TREES)
+    text = example.TREE.replace("SLOT", example.SLOTS["roll_in"])
+    root = load_tree_string(text, file="custom_recovery.py:TREE", base=example.TREES)
     names = [type(n).__name__ for n in root.iterate()]
-    assert "WigglePress" in names
+    assert "RollIn" in names
