@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import pytest
@@ -40,3 +40,15 @@ def cli_backends(monkeypatch: pytest.MonkeyPatch) -> CliBackends:
     backends = CliBackends()
     monkeypatch.setattr(bt_gasket.backends, "create_backend", backends.create)
     return backends
+
+
+@pytest.fixture(autouse=True)
+def _channel_registry_is_per_test(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """A channel file one test registers (process-wide, and exported to BT_GASKET_CHANNELS for
+    child processes) must not show up in the next test's list of channels."""
+    from bt_gasket.geometry import channel_registry
+
+    monkeypatch.delenv(channel_registry.ENV, raising=False)
+    channel_registry._reset()
+    yield
+    channel_registry._reset()

@@ -44,7 +44,7 @@ def test_a_killed_fork_server_loses_its_trials_which_rerun_and_leave_no_orphans(
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
     proc = subprocess.Popen(
         [sys.executable, "-m", "bt_gasket.cli", "trials", str(waits), "--channel", "straight",
-         "-n", "2", "--jobs", "2", "--time-limit", "3", "--out", str(out), "--quiet"],
+         "-n", "2", "--jobs", "2", "--time-limit", "30", "--out", str(out), "--quiet"],
         env=env, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 90
@@ -73,7 +73,8 @@ def test_a_killed_fork_server_loses_its_trials_which_rerun_and_leave_no_orphans(
     assert "Traceback" not in err
     recs = {r["seed"]: r for r in records(out)}
     assert sorted(recs) == [0, 1] and len(records(out)) == 2  # rerun once each, no CRASH
-    assert recs[0]["status"] == "SUCCESS" and recs[1]["status"] == "TIMEOUT"
+    assert (recs[0]["status"], recs[1]["status"]) == ("SUCCESS", "TIMEOUT"), (
+        recs[0].get("reason"), recs[1].get("reason"))
 
 
 def test_a_stopped_worker_is_ended_by_its_watchdog_and_the_batch_goes_on(tmp_path: Path) -> None:

@@ -219,7 +219,7 @@ def _collect(entry: _Running) -> Outcome | None:
     entry.conn.close()
     if message is None:
         code = entry.process.exitcode
-        if code == 255 and not _alive(entry.server):
+        if code == 255 and not _alive_after(entry.server, FORK_SERVER_GRACE_S):
             # the fork server died: it can no longer tell how its workers ended (multiprocessing
             # then says 255), and they died with it (PR_SET_PDEATHSIG)
             return Lost(entry.task, "the pool's fork server was killed")
@@ -245,6 +245,20 @@ def _fork_server_pid() -> int | None:
     from multiprocessing import forkserver
 
     return getattr(forkserver._forkserver, "_forkserver_pid", None)
+
+
+FORK_SERVER_GRACE_S = 2.0  # a killed process closes its sockets a moment before it is a zombie
+
+
+def _alive_after(pid: int | None, grace: float) -> bool:
+    """Whether a process still runs after up to `grace` seconds: a worker's 255 can arrive
+    while the dying fork server is between closing its sockets and becoming a zombie."""
+    deadline = time.monotonic() + grace
+    while _alive(pid):
+        if time.monotonic() >= deadline:
+            return True
+        time.sleep(0.02)
+    return False
 
 
 def _alive(pid: int | None) -> bool:
