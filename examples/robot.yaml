@@ -6,6 +6,10 @@
 # The controller's address (the authors' cell used 172.22.22.2). Remote control must be on.
 robot_ip: 192.168.1.102           # example value; no default
 
+# The arm's kinematic model (Universal Robots' DH table): ur5 (CB3) or ur5e. Every target is
+# solved for joints with it before it is sent (reach, joint limits, singularity, collision).
+arm: ur5
+
 # Where the world frame lies in the robot's base frame. The world frame is what perception and
 # the trees use: origin on the table surface, z up. x, y, z: the world origin in base
 # coordinates (m); yaw: the world x axis's angle in the base frame (rad).
@@ -19,6 +23,7 @@ world_in_base:
 
 # Flange to TCP: x, y, z (m) and a rotation vector (rad). The TCP is the centre of the lower
 # edge of the closed jaw tips (see bt_gasket/backends/base.py). Sent with setTcp on connect.
+# 0.17 m: a Robotiq 2F-85 on its coupling; the twin's reachable area assumes the same.
 tcp_offset: [0.0, 0.0, 0.17, 0.0, 0.0, 0.0]
 
 # Payload (gripper and fingers) for setPayload: mass (kg) and centre of gravity from the
@@ -27,8 +32,11 @@ payload_kg: 1.0
 payload_cog: [0.0, 0.0, 0.06]
 
 # Home joints (rad, base to wrist 3), reached with moveJ: a pose that keeps the arm and gripper
-# out of the overhead camera's view. Default: the authors' experiment joints.
-home_joints: [-1.0758, -1.5193, -1.6563, -1.5371, 1.5727, 0.4934]
+# out of the overhead camera's view. Default: the TCP at world (0.25, -0.40, 0.30) pointing
+# down, beside the base (the twin's home). (The authors' experiment joints, [-1.0758, -1.5193,
+# -1.6563, -1.5371, 1.5727, 0.4934], put the TCP 0.46 m behind the base in this cell's frames.)
+# A Home from below 8 cm first lifts the tool straight up, then moves the joints.
+home_joints: [0.5301, -0.9474, -1.9362, -1.8288, 1.5708, -1.0407]
 
 # The angle of the jaws' closing axis from the tool x axis (rad), so that a Pose's yaw is the
 # direction the jaws close along, as on the twin.
@@ -61,6 +69,11 @@ limits:
   max_slide_speed: 0.1            # m/s
   position_tolerance: 0.002       # m: how close a move must end to its target
   joint_tolerance: 0.01           # rad: the same for Home
+  # [min, max] rad per joint, base to wrist 3, tighter than the arm's own +-2 pi (cable
+  # dress), e.g. [[-3.2, 3.2], [-3.2, 0.2], [-3.2, 3.2], [-6.28, 6.28], [-6.28, 6.28], [-3, 3]];
+  # null: +-2 pi on every joint
+  joint_limits: null
+  min_manipulability: 0.002       # Yoshikawa's sqrt(det(J J^T)), m^3: under it is a singularity
 
 # The press, as the authors did it: servoL one step per control period (speed x period, i.e.
 # 0.1 mm every 10 ms at 1 cm/s) until the mean of the last force_window force magnitudes
@@ -112,7 +125,19 @@ connection:
 
 # What --dry-run pretends (nothing here touches a real robot).
 dry_run:
-  home_pose: [0.0, -0.40, 0.30, 0.0]   # world x, y, z, yaw of the TCP at home
-  surface_z: 0.0125               # m: pretend contact begins at this height (the rim)
+  home_pose: null                 # world x, y, z, yaw of the TCP at home; null: from home_joints
+  surface_z: 0.021                # m: pretend contact begins here (above the channels' rims)
   stiffness: 20000.0              # N/m: the pretend surface's spring
   grasp_width_m: 0.0127           # jaw gap reported after a pretend grasp (0.5 in rope)
+
+# The cell's fixed bodies, boxes in the world frame (center and full size in m, yaw in rad):
+# every target's joints are checked so that no arm link (capsules from the DH model) and not
+# the gripper's body comes within `clearance` of them. null leaves a body out.
+cell:
+  table:          {center: [0.0, -0.075, -0.02], size: [1.2, 1.05, 0.04], yaw: 0.0}
+  base_mount:     {center: [0.0, -0.42, 0.009], size: [0.2, 0.2, 0.018], yaw: 0.0}
+  channel:        {center: [0.0, 0.0, 0.0071], size: [0.673, 0.068, 0.0142], yaw: 0.0}
+  camera_mount:   {center: [0.0, 0.0, 0.99], size: [0.18, 0.05, 0.04], yaw: 0.0}
+  obstacles: []                   # more boxes: poles, fixtures, walls
+  clearance: 0.005                # m
+  finger_length: 0.05             # m of jaws below the gripper body (they touch the rope)

@@ -152,7 +152,7 @@ def test_a_press_from_a_tilted_tool_is_refused_before_the_servo_moves() -> None:
 
 def test_a_slide_from_a_tilted_tool_sends_no_path() -> None:
     backend, control = mocked_backend(RobotConfig(gripper={"kind": "none"}), tilt_deg=25.0)
-    handle = backend.start(Slide.along([(0.0, -0.3), (0.05, -0.3)]))
+    handle = backend.start(Slide.along([(0.1, -0.1), (0.15, -0.1)]))  # reachable from home
     for _ in range(200):
         if handle.poll()[0] != Status.RUNNING:
             break

@@ -29,7 +29,7 @@ from bt_gasket.backends.base import (
 )
 from bt_gasket.backends.ur5.camera import Camera, check_size
 from bt_gasket.backends.ur5.config import RobotConfig
-from bt_gasket.backends.ur5.dryrun import DryRunRobot
+from bt_gasket.backends.ur5.dryrun import Contact, DryRunRobot
 from bt_gasket.backends.ur5.envelope import CommandGuard
 from bt_gasket.backends.ur5.frames import CellFrames
 from bt_gasket.backends.ur5.gripper import (
@@ -39,6 +39,7 @@ from bt_gasket.backends.ur5.gripper import (
     ToolOutputGripper,
 )
 from bt_gasket.backends.ur5.motions import (
+    HOME_LIFT_Z,
     STOP_L_DECELERATION,
     GripperMove,
     MotionContext,
@@ -143,6 +144,13 @@ class UR5Backend:
         self.refused = 0
         self.failures: list[str] = []
         self.reconnects = 0
+        self._pretend: DryRunRobot | None = None
+
+    def feel(self, contact: Contact) -> None:
+        """A dry run's contact model (the twin's world, for --dry-run --twin)."""
+        if self._pretend is None:
+            raise BackendError("only a connected dry run takes a contact model")
+        self._pretend.contact = contact
 
     # --- life --------------------------------------------------------------------------------
 
@@ -155,13 +163,15 @@ class UR5Backend:
             interfaces = self._interfaces()
         elif self.dry_run:
             robot = DryRunRobot(cfg, self.frames, self.clock.now)
+            self._pretend = robot
             interfaces = RtdeInterfaces(robot, robot, robot)
         else:
             if not cfg.robot_ip:
                 raise ConfigError("robot_ip is not set in robot.yaml (or use --dry-run)")
             interfaces = connect_rtde(cfg.robot_ip, cfg.connection, self._sleep)
-        self._link = RtdeLink(interfaces, self.stream, self.clock.now,
-                              CommandGuard(cfg, self.frames))
+        guard = CommandGuard(cfg, self.frames)
+        self._link = RtdeLink(interfaces, self.stream, self.clock.now, guard)
+        guard.attach(self._link)
         self._link.cmd("setTcp", list(cfg.tcp_offset))
         self._link.cmd("setPayload", cfg.payload_kg, list(cfg.payload_cog))
         if cfg.connection.watchdog_hz > 0:
@@ -243,22 +253,27 @@ class UR5Backend:
         """The safety checks of each motion, then its handle; nothing is sent yet."""
         link = self._require_link()
         ctx = MotionContext(link, self.config, self.frames, self.clock.now, self._gripper)
-        here = self.frames.to_world(link.pose())
+        actual = link.pose()
+        state = (actual, link.joints())
+        here = self.frames.to_world(actual)
         if isinstance(motion, MoveTo):
-            self.safety.move(motion)
+            self.safety.move(motion, state)
             p = motion.pose
             self._target("MoveTo target", p.x, p.y, p.z)
             pose = Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw))
             return MoveLinear(ctx, self.frames.to_base(pose), motion.speed)
         if isinstance(motion, Home):
-            self.safety.home(motion)
-            return MoveHome(ctx, motion.speed)
+            lift = None
+            if here.z < HOME_LIFT_Z:
+                lift = [*actual[:2], self.frames.z_to_base(HOME_LIFT_Z), *actual[3:6]]
+            self.safety.home(motion, state, lift)
+            return MoveHome(ctx, motion.speed, lift)
         if isinstance(motion, PressUntil):
-            floor = self.safety.press(motion, here)
+            floor = self.safety.press(motion, here, state)
             self._target("PressUntil lowest point", here.x, here.y, floor)
             return PressDown(ctx, motion.force_n, motion.speed, floor)
         if isinstance(motion, Slide):
-            self.safety.slide(motion, here)
+            self.safety.slide(motion, here, state)
             for i, (x, y) in enumerate(motion.path):
                 self._target(f"Slide path point {i}", x, y, here.z)
             return SlideForce(ctx, list(motion.path), motion.down_force_n, motion.speed)

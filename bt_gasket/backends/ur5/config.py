@@ -21,7 +21,9 @@ from pydantic import (
 )
 
 from bt_gasket.backends.base import Pose, ToolSpec, Workspace
+from bt_gasket.backends.ur5.cell import Box, CellModel, base_in_world
 from bt_gasket.backends.ur5.envelope import JOINT_LIMIT_RAD, UR5_REACH_M
+from bt_gasket.backends.ur5.kinematics import ARMS, ArmModel, forward, matrix_pose
 from bt_gasket.errors import ConfigError
 
 Vec6 = tuple[float, float, float, float, float, float]
@@ -83,6 +85,27 @@ class Limits(_Section):
     max_slide_speed: float = Field(0.1, gt=0, le=0.5)  # m/s
     position_tolerance: float = Field(0.002, gt=0, le=0.02)  # arrival check of moves, m
     joint_tolerance: float = Field(0.01, gt=0, le=0.1)  # arrival check of moveJ, rad
+    # per joint (base to wrist 3) [min, max] rad, tighter than the arm's (cables); None: +-2 pi
+    joint_limits: tuple[tuple[float, float], ...] | None = None
+    min_manipulability: float = Field(0.002, ge=0, le=0.1)  # Yoshikawa's measure, m^3
+
+    @field_validator("joint_limits")
+    @classmethod
+    def _six_ranges(cls, lims: tuple[tuple[float, float], ...] | None
+                    ) -> tuple[tuple[float, float], ...] | None:
+        if lims is None:
+            return None
+        if len(lims) != 6:
+            raise ValueError(f"give 6 [min, max] ranges (base to wrist 3), not {len(lims)}")
+        for i, (lo, hi) in enumerate(lims):
+            if not -JOINT_LIMIT_RAD - 1e-4 <= lo < hi <= JOINT_LIMIT_RAD + 1e-4:
+                raise ValueError(f"joint {i + 1}: [{lo}, {hi}] must be an increasing range "
+                                 "within the UR5's +-2 pi")
+        return lims
+
+    @property
+    def joint_ranges(self) -> tuple[tuple[float, float], ...]:
+        return self.joint_limits or ((-JOINT_LIMIT_RAD, JOINT_LIMIT_RAD),) * 6
 
 
 class PressSettings(_Section):
@@ -142,26 +165,71 @@ class ConnectionSettings(_Section):
 class DryRunSettings(_Section):
     """What `--dry-run` pretends: a spring-like surface so presses and slides can end."""
 
-    home_pose: tuple[float, float, float, float] = (0.0, -0.40, 0.30, 0.0)  # world x y z yaw
-    surface_z: float = Field(0.0125, ge=-1.0, le=1.0)  # world z of pretend contact (-1: none)
+    # world x y z yaw of the TCP at home; None: where home_joints put it (forward kinematics).
+    # When given it must agree with home_joints to within HOME_POSE_TOLERANCE_M.
+    home_pose: tuple[float, float, float, float] | None = None
+    # world z of pretend contact (-1: none): above every shipped channel's rim (14.2 and
+    # 19.1 mm) so 40 N (2 mm into the spring) is met above the lowest point a press may reach
+    surface_z: float = Field(0.021, ge=-1.0, le=1.0)
     stiffness: float = Field(20000.0, gt=0, le=1e7)  # N/m
     grasp_width_m: float = Field(0.0127, ge=0, le=0.3)
 
     @field_validator("home_pose")
     @classmethod
-    def _yaw_in_range(cls, pose: tuple[float, float, float, float]) -> tuple[float, ...]:
-        if abs(pose[3]) > TWO_PI:
+    def _yaw_in_range(cls, pose: tuple[float, float, float, float] | None
+                      ) -> tuple[float, ...] | None:
+        if pose is not None and abs(pose[3]) > TWO_PI:
             raise ValueError(f"yaw {pose[3]} must be radians within +-2 pi")
         return pose
 
 
+class BoxSettings(_Section):
+    """A box in the world frame: centre, full size (m) and yaw (rad)."""
+
+    center: Vec3
+    size: tuple[float, float, float]
+    yaw: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, size: tuple[float, float, float]) -> tuple[float, float, float]:
+        if min(size) <= 0 or max(size) > 5.0:
+            raise ValueError(f"{list(size)} must be three sizes in (0, 5] m")
+        return size
+
+
+class CellSettings(_Section):
+    """The fixed bodies the arm must keep clear of (see bt_gasket/backends/ur5/cell.py)."""
+
+    # the table top at z = 0 under the whole reachable area and the robot's mount
+    table: BoxSettings | None = BoxSettings(center=(0.0, -0.075, -0.02), size=(1.2, 1.05, 0.04))
+    # the plate the base stands on: from the table to the base (world_in_base.z below it)
+    base_mount: BoxSettings | None = BoxSettings(center=(0.0, -0.42, 0.009),
+                                                 size=(0.2, 0.2, 0.018))
+    # the channel body (the straight channel at the world origin); null where it moves
+    channel: BoxSettings | None = BoxSettings(center=(0.0, 0.0, 0.0071),
+                                              size=(0.673, 0.068, 0.0142))
+    # the overhead camera, 97.1 cm above the workspace centre (the paper's ZED 2 is 175 mm wide)
+    camera_mount: BoxSettings | None = BoxSettings(center=(0.0, 0.0, 0.99),
+                                                   size=(0.18, 0.05, 0.04))
+    obstacles: tuple[BoxSettings, ...] = ()  # anything else: poles, fixtures, walls
+    clearance: float = Field(0.005, ge=0, le=0.1)  # m between any capsule and any box
+    finger_length: float = Field(0.05, ge=0, le=0.3)  # jaws below the gripper body, m
+
+
+HOME_POSE_TOLERANCE_M = 0.005
+
+
 class RobotConfig(_Section):
     robot_ip: str | None = None
+    arm: Literal["ur5", "ur5e"] = "ur5"  # the kinematic model (DH table) joints are checked on
     world_in_base: FramePose = FramePose()
     tcp_offset: Vec6 = (0.0, 0.0, 0.17, 0.0, 0.0, 0.0)  # flange to TCP, m and rotation vector
     payload_kg: float = Field(1.0, ge=0, le=5.0)  # the UR5's rated payload is 5 kg
     payload_cog: Vec3 = (0.0, 0.0, 0.06)
-    home_joints: Vec6 = (-1.0758, -1.5193, -1.6563, -1.5371, 1.5727, 0.4934)
+    # the TCP at world (0.25, -0.40, 0.30) pointing down, beside the base and out of the
+    # overhead camera's view (the twin's HOME)
+    home_joints: Vec6 = (0.5301, -0.9474, -1.9362, -1.8288, 1.5708, -1.0407)
     yaw_offset: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)  # jaw axis from the tool x axis, rad
     neutral_yaw: float = Field(0.0, ge=-TWO_PI, le=TWO_PI)  # targets fold to within 90 deg
     workspace: WorkspaceBox = WorkspaceBox()
@@ -172,6 +240,7 @@ class RobotConfig(_Section):
     camera: CameraSettings = CameraSettings()
     connection: ConnectionSettings = ConnectionSettings()
     dry_run: DryRunSettings = DryRunSettings()
+    cell: CellSettings = CellSettings()
 
     @field_validator("tcp_offset")
     @classmethod
@@ -201,11 +270,42 @@ class RobotConfig(_Section):
 
     @model_validator(mode="after")
     def _home_inside(self) -> RobotConfig:
-        x, y, z, _ = self.dry_run.home_pose
-        if not self.workspace.as_workspace().contains(x, y, z):
-            raise ValueError(f"dry_run.home_pose {self.dry_run.home_pose} lies outside workspace")
+        home = self.home_from_joints()
+        if not self.workspace.as_workspace().contains(home.x, home.y, home.z):
+            raise ValueError(f"home_joints put the TCP at world ({home.x:.3f}, {home.y:.3f}, "
+                             f"{home.z:.3f}) m, outside the workspace box")
+        given = self.dry_run.home_pose
+        if given is not None:
+            off = math.dist(given[:3], (home.x, home.y, home.z))
+            if off > HOME_POSE_TOLERANCE_M:
+                raise ValueError(
+                    f"dry_run.home_pose {list(given[:3])} lies {off:.3f} m from where "
+                    f"home_joints put the TCP ({home.x:.3f}, {home.y:.3f}, {home.z:.3f}); "
+                    "leave it unset to use the joints")
         self._box_within_reach()
         return self
+
+    @property
+    def arm_model(self) -> ArmModel:
+        return ARMS[self.arm]
+
+    def home_from_joints(self) -> Pose:
+        """The world TCP pose home_joints give (forward kinematics with tcp_offset)."""
+        from bt_gasket.backends.ur5.frames import CellFrames
+
+        w = self.world_in_base
+        frames = CellFrames(w.x, w.y, w.z, w.yaw, self.yaw_offset, self.neutral_yaw)
+        return frames.to_world(matrix_pose(forward(self.arm_model, self.home_joints,
+                                                   self.tcp_offset)))
+
+    def cell_model(self) -> CellModel:
+        """The arm on its mount and the cell's boxes, for the joint-space checks."""
+        c, w = self.cell, self.world_in_base
+        named = [(n, getattr(c, n)) for n in ("table", "base_mount", "channel", "camera_mount")]
+        named += [(f"obstacle {i + 1}", b) for i, b in enumerate(c.obstacles)]
+        boxes = tuple(Box(n, b.center, b.size, b.yaw) for n, b in named if b is not None)
+        return CellModel(self.arm_model, base_in_world(w.x, w.y, w.z, w.yaw),
+                         tuple(self.tcp_offset), boxes, c.clearance, c.finger_length)
 
     def _box_within_reach(self) -> None:
         """A box reaching past the arm or below the table would let the envelope pass targets
@@ -231,7 +331,8 @@ class RobotConfig(_Section):
 
     @property
     def dry_run_home(self) -> Pose:
-        return Pose(*self.dry_run.home_pose)
+        given = self.dry_run.home_pose
+        return Pose(*given) if given is not None else self.home_from_joints()
 
 
 def load_robot_config(path: str | Path | None) -> RobotConfig:

@@ -6,6 +6,9 @@ rows, the press's servo targets, setTcp and setPayload on connect) can send a ta
 envelope would refuse. A pose must be finite, inside the workspace box, within the UR5's reach
 of the base and with the tool within `TOOL_CONE_DEG` of straight down; joints must be finite
 and within the UR5's joint range; speeds, accelerations and forces under their caps.
+`JointSpace` then solves every pose target (and points along a moveL's line) for joints from
+the robot's actual joints: out of reach, past `limits.joint_limits`, under
+`limits.min_manipulability` (a singularity) or in collision with the cell is refused.
 Stopping commands are never refused.
 """
 
@@ -18,6 +21,15 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
+from bt_gasket.backends.ur5.kinematics import (
+    KinematicsError,
+    forward,
+    interpolate_pose,
+    inverse,
+    manipulability,
+    matrix_pose,
+    pose_matrix,
+)
 from bt_gasket.errors import BackendError, SafetyLimitError
 
 if TYPE_CHECKING:
@@ -57,6 +69,73 @@ def tool_tilt_deg(rotation_vector: Sequence[float]) -> float:
     return math.degrees(math.acos(cos_tilt))
 
 
+JOINT_NAMES = ("base", "shoulder", "elbow", "wrist 1", "wrist 2", "wrist 3")
+LINE_STEP_M = 0.01  # a moveL's line is solved every this far (and at its end)
+# servoL streams 0.1 mm steps every 10 ms: its targets are solved for joints again once they
+# are this far from the last one solved (the motion check solved the press's whole line
+# before it started, and 1 mm changes no joint-space margin by more than the 5 mm clearance)
+SERVO_RESOLVE_M = 0.001
+
+
+class JointSpace:
+    """The arm's own limits on a target: IK from the current joints, then limits, singularity,
+    collision. Raises `error` (SafetyLimitError before a motion, CommandRefusedError for a
+    command) naming the joint, the value and the setting."""
+
+    def __init__(self, config: RobotConfig, error: type[SafetyLimitError] = SafetyLimitError
+                 ) -> None:
+        self.arm = config.arm_model
+        self.tcp = list(config.tcp_offset)
+        self.cell = config.cell_model()
+        self.joint_limits = config.limits.joint_ranges
+        self.min_manipulability = config.limits.min_manipulability
+        self.error = error
+
+    def check_joints(self, q: Sequence[float], what: str) -> None:
+        for i, (a, (lo, hi)) in enumerate(zip(q, self.joint_limits, strict=True)):
+            if not lo <= a <= hi:
+                raise self.error(f"{what} needs the {JOINT_NAMES[i]} joint at {a:.3f} rad, past "
+                                 f"its limit [{lo:.3f}, {hi:.3f}] (limits.joint_limits)")
+        w = manipulability(self.arm, q)
+        if w < self.min_manipulability:
+            raise self.error(f"{what} is near a singularity: manipulability {w:.4f} under "
+                             f"limits.min_manipulability = {self.min_manipulability:g}")
+        hit = self.cell.collision(q)
+        if hit is not None:
+            raise self.error(f"{what}: {hit}")
+
+    def solve(self, pose: Sequence[float], current: Sequence[float], what: str) -> list[float]:
+        """Joints for a base-frame TCP pose, nearest current, checked."""
+        try:
+            q = inverse(self.arm, list(pose), current, self.tcp)
+        except KinematicsError as exc:
+            raise self.error(f"{what} is {exc}") from None
+        self.check_joints(q, what)
+        return q
+
+    def line(self, start: Sequence[float], end: Sequence[float], current: Sequence[float],
+             what: str) -> list[float]:
+        """Solve points along moveL's straight line from start to end; the joints at end."""
+        a, b = pose_matrix(start), pose_matrix(end)
+        n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
+        q = list(current)
+        for k in range(1, n + 1):
+            q = self.solve(matrix_pose(interpolate_pose(a, b, k / n)), q,
+                           what if k == n else f"{what} (on the way, {k}/{n} of the line)")
+        return q
+
+    def joint_line(self, q0: Sequence[float], q1: Sequence[float], what: str) -> None:
+        """moveJ interpolates joints: check points along the way (reach is not in question)."""
+        spread = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
+        n = max(1, math.ceil(spread / 0.05))
+        for k in range(1, n + 1):
+            q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
+            self.check_joints(q, what if k == n else f"{what} (on the way)")
+
+    def tcp_pose(self, q: Sequence[float]) -> list[float]:
+        return matrix_pose(forward(self.arm, q, self.tcp))
+
+
 class CommandGuard:
     """Called by RtdeLink with each command's name and arguments before it is sent."""
 
@@ -65,6 +144,19 @@ class CommandGuard:
         self.frames = frames
         self.limits = config.limits
         self.box = config.box
+        self.joint_space = JointSpace(config, CommandRefusedError)
+        # the robot's actual pose and joints (attach() sets them once the link is open)
+        self.state: Any = None
+        self._servo_solved: list[float] | None = None
+
+    def attach(self, state: Any) -> None:
+        """state: an object with pose() and joints() (RtdeLink), read before each target."""
+        self.state = state
+
+    def _from_here(self) -> tuple[list[float], list[float]] | None:
+        if self.state is None:
+            return None
+        return list(self.state.pose()), list(self.state.joints())
 
     def __call__(self, name: str, args: tuple[Any, ...]) -> None:
         if name in STOP_COMMANDS:
@@ -120,10 +212,19 @@ class CommandGuard:
                 self.cap(f"moveL path row {i} acceleration", row[7], lim.acceleration,
                          "limits.acceleration")
                 _finite(row[8:], f"moveL path row {i} blend")
+            here = self._from_here()
+            if here is not None:
+                (start, q) = here
+                for i, row in enumerate(pose):
+                    q = self.joint_space.line(start, row[:6], q, f"moveL path row {i}")
+                    start = list(row[:6])
             return
         self.pose(pose, "moveL target")
         self.cap("moveL speed", speed, top, "limits.max_speed")
         self.cap("moveL acceleration", acceleration, lim.acceleration, "limits.acceleration")
+        here = self._from_here()
+        if here is not None:
+            self.joint_space.line(here[0], pose, here[1], "moveL target")
 
     def _check_moveJ(self, q: Sequence[Any], speed: Any, acceleration: Any,
                      asynchronous: Any = False) -> None:
@@ -131,11 +232,22 @@ class CommandGuard:
         self.cap("moveJ speed", speed, self.limits.max_joint_speed, "limits.max_joint_speed")
         self.cap("moveJ acceleration", acceleration, self.limits.joint_acceleration,
                  "limits.joint_acceleration")
+        here = self._from_here()
+        start = here[1] if here is not None else list(q)
+        self.joint_space.joint_line(start, [float(a) for a in q], "moveJ target")
 
     def _check_servoL(self, pose: Sequence[Any], speed: Any, acceleration: Any, time: Any,
                       lookahead: Any, gain: Any) -> None:
         self.pose(pose, "servoL target")
         _finite([speed, acceleration, time, lookahead, gain], "servoL settings")
+        last = self._servo_solved
+        if (last is not None and math.dist(last[:3], pose[:3]) < SERVO_RESOLVE_M
+                and np.allclose(last[3:], pose[3:], atol=1e-6)):
+            return
+        here = self._from_here()
+        if here is not None:
+            self.joint_space.solve(pose, here[1], "servoL target")
+            self._servo_solved = [float(v) for v in pose]
 
     def _check_speedL(self, xd: Sequence[Any], acceleration: Any, time: Any = 0.0) -> None:
         v = _finite(xd, "speedL velocity")

@@ -26,6 +26,7 @@ STOP_L_DECELERATION = 10.0  # m/s^2, ur_rtde's default for stopL
 STOP_J_DECELERATION = 2.0  # rad/s^2
 ARRIVAL_GRACE_S = 0.3  # an async move may not report running at once
 CONTACT_FRACTION = 0.8  # a slide starts along its path once this share of its force is felt
+HOME_LIFT_Z = 0.08  # m above the table: Home first rises straight to here (the twin's LIFT_Z)
 
 
 @dataclass
@@ -76,6 +77,11 @@ class UrMotion(MotionHandleBase):
     def elapsed(self) -> float:
         return self.ctx.now() - self.started_at
 
+    def end_on_contact(self) -> bool:
+        """Another judge of contact (the twin in a dry run) says this motion's contact was made:
+        end as the motion itself ends on contact. False when the motion has no such end."""
+        return False
+
     def world_pose(self) -> Pose:
         return self.ctx.frames.to_world(self.link.pose())
 
@@ -113,36 +119,69 @@ class MoveLinear(UrMotion):
 
 
 class MoveHome(UrMotion):
-    """moveJ asynchronous to the configured home joints."""
+    """moveJ asynchronous to the configured home joints, after a straight lift when low.
+
+    From near the table a joint-space move sweeps the jaws sideways through whatever is there
+    (the channel), so a tool below `HOME_LIFT_Z` first rises straight up with moveL, as the
+    twin's Home does.
+    """
 
     label = "Home"
 
-    def __init__(self, ctx: MotionContext, speed: float) -> None:
+    def __init__(self, ctx: MotionContext, speed: float, lift: list[float] | None = None
+                 ) -> None:
         super().__init__(ctx)
         self.q = list(ctx.config.home_joints)
         self.speed = speed
+        self.lift = lift
+        self.lift_speed = min(speed, ctx.config.limits.max_speed)
+        self.phase = "lift" if lift is not None else "joints"
         dq = max(abs(a - b) for a, b in zip(ctx.link.joints(), self.q, strict=True))
-        self.timeout = 2.0 * (dq / speed + speed / ctx.config.limits.joint_acceleration) + 2.0
+        rise = math.dist(ctx.link.pose()[:3], lift[:3]) if lift is not None else 0.0
+        self.timeout = (2.0 * (dq / speed + speed / ctx.config.limits.joint_acceleration)
+                        + 2.0 * rise / self.lift_speed + 2.0)
 
     def begin(self) -> None:
+        if self.lift is not None:
+            self.link.cmd("moveL", self.lift, self.lift_speed, self.ctx.config.limits.acceleration,
+                          True)
+            self.feedback = "lifting before going home"
+            return
+        self._joints()
+
+    def _joints(self) -> None:
+        self.phase = "joints"
+        self.joints_since = self.ctx.now()
         self.link.cmd("moveJ", self.q, self.speed, self.ctx.config.limits.joint_acceleration,
                       True)
         self.feedback = "going home"
 
     def halt(self) -> None:
-        self.link.try_cmd("stopJ", STOP_J_DECELERATION)
+        if self.phase == "lift":
+            self.link.try_cmd("stopL", STOP_L_DECELERATION)
+        else:
+            self.link.try_cmd("stopJ", STOP_J_DECELERATION)
 
     def step(self) -> None:
+        if self.elapsed() > self.timeout:
+            self.fail(f"did not reach home within {self.timeout:.1f} s")
+            return
+        if self.phase == "lift":
+            assert self.lift is not None
+            error = math.dist(self.link.pose()[:3], self.lift[:3])
+            if not self.link.async_running():
+                if error <= self.ctx.config.limits.position_tolerance:
+                    self._joints()
+                elif self.elapsed() > ARRIVAL_GRACE_S:
+                    self.fail(f"the lift ended {error * 1000:.1f} mm short")
+            return
         error = max(abs(a - b) for a, b in zip(self.link.joints(), self.q, strict=True))
         if not self.link.async_running():
             if error <= self.ctx.config.limits.joint_tolerance:
                 self.succeed("home", error=error)
                 return
-            if self.elapsed() > ARRIVAL_GRACE_S:
+            if self.ctx.now() - self.joints_since > ARRIVAL_GRACE_S:
                 self.fail(f"moveJ ended {math.degrees(error):.1f} deg from home")
-                return
-        if self.elapsed() > self.timeout:
-            self.fail(f"did not reach home within {self.timeout:.1f} s")
 
 
 class PressDown(UrMotion):
@@ -174,6 +213,18 @@ class PressDown(UrMotion):
         if self.servoing:
             self.link.try_cmd("servoStop")
         self.link.try_cmd("stopL", STOP_L_DECELERATION)
+
+    def end_on_contact(self) -> bool:
+        if not self.running:
+            return False
+        self.link.cmd("servoStop")
+        self.servoing = False
+        pose = self.link.pose()
+        world = self.ctx.frames.to_world(pose)
+        travel = self.start[2] - pose[2]
+        self.succeed(f"contact after {travel * 1000:.1f} mm", contact_z=world.z,
+                     peak_force=self.peak, travel=travel)
+        return True
 
     def step(self) -> None:
         cfg = self.ctx.config
