@@ -29,6 +29,7 @@ COMMANDS = (
     "trials",
     "table",
     "bench",
+    "check_cell",
 )
 
 

@@ -3,9 +3,10 @@
 The reachable area is what a UR5 reaches with the tool pointing down. World origin: the
 centre of the workspace on the table surface, z up; the robot stands on the near edge
 (negative y), the front camera looks back at it from the far edge. A UR5 reaches
-850 mm from its shoulder axis; with a vertical gripper about 150 mm long the usable radius on
-the table is about 0.80 m, and closer than about 0.22 m to the base the wrist folds into the
-upper arm. The usable area is that annulus cut by the 1.0 x 0.7 m rectangle the overhead
+850 mm from its shoulder axis; with a vertical gripper 0.17 m long (robot.yaml's tcp_offset)
+the usable radius on the table is about 0.80 m, and closer than about 0.22 m to the base the
+wrist folds into the upper arm (`bt-gasket check-cell` computes both from the arm's
+kinematics). The usable area is that annulus cut by the 1.0 x 0.7 m rectangle the overhead
 camera sees. Every randomised channel and gasket lies wholly inside it.
 """
 
@@ -86,6 +87,8 @@ REACHABLE = ReachableArea()
 # the robot's side, and from just below the table (a press may end on it) to 0.45 m up.
 WORKSPACE = Workspace(xmin=-0.50, xmax=0.50, ymin=-0.45, ymax=0.35, zmin=-0.01, zmax=0.45)
 
-# Home: over the robot's base, high enough that neither arm nor gripper is in the overhead
-# camera's view (which covers |y| < 0.26 m at this height).
-HOME = Pose(0.0, -0.40, 0.30, 0.0)
+# Home: beside the robot's base (at (0, -0.42)), high enough that neither arm nor gripper is in
+# the overhead camera's view (which covers |y| < 0.26 m at this height). Not over the base: a
+# UR5 cannot hold the tool pointing down within about 0.11 m of its base axis. robot.yaml's
+# default home_joints put the TCP here.
+HOME = Pose(0.25, -0.40, 0.30, 0.0)

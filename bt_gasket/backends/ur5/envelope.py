@@ -26,9 +26,11 @@ from bt_gasket.backends.ur5.kinematics import (
     forward,
     interpolate_pose,
     inverse,
+    inverse_all,
     manipulability,
     matrix_pose,
     pose_matrix,
+    rigid_inverse,
 )
 from bt_gasket.errors import BackendError, SafetyLimitError
 
@@ -91,12 +93,13 @@ class JointSpace:
         self.min_manipulability = config.limits.min_manipulability
         self.error = error
 
-    def check_joints(self, q: Sequence[float], what: str) -> None:
+    def check_joints(self, q: Sequence[float], what: str, cartesian: bool = True) -> None:
+        """Joint limits, then (for a Cartesian motion) the singularity, then collision."""
         for i, (a, (lo, hi)) in enumerate(zip(q, self.joint_limits, strict=True)):
             if not lo <= a <= hi:
                 raise self.error(f"{what} needs the {JOINT_NAMES[i]} joint at {a:.3f} rad, past "
                                  f"its limit [{lo:.3f}, {hi:.3f}] (limits.joint_limits)")
-        w = manipulability(self.arm, q)
+        w = manipulability(self.arm, q) if cartesian else math.inf
         if w < self.min_manipulability:
             raise self.error(f"{what} is near a singularity: manipulability {w:.4f} under "
                              f"limits.min_manipulability = {self.min_manipulability:g}")
@@ -113,6 +116,23 @@ class JointSpace:
         self.check_joints(q, what)
         return q
 
+    def solve_any(self, pose: Sequence[float], what: str) -> list[float]:
+        """The first of all IK solutions that passes every check (a configuration the arm can
+        take, by some path); otherwise the refusal of the first one tried."""
+        target = pose_matrix(pose) @ rigid_inverse(pose_matrix(self.tcp))
+        sols = inverse_all(self.arm, target)
+        if not sols:
+            return self.solve(pose, [0.0] * 6, what)  # raises the reach reason
+        first: SafetyLimitError | None = None
+        for q in sols:
+            try:
+                self.check_joints(q, what)
+                return q
+            except SafetyLimitError as exc:
+                first = first or exc
+        assert first is not None
+        raise first
+
     def line(self, start: Sequence[float], end: Sequence[float], current: Sequence[float],
              what: str) -> list[float]:
         """Solve points along moveL's straight line from start to end; the joints at end."""
@@ -125,12 +145,13 @@ class JointSpace:
         return q
 
     def joint_line(self, q0: Sequence[float], q1: Sequence[float], what: str) -> None:
-        """moveJ interpolates joints: check points along the way (reach is not in question)."""
+        """moveJ interpolates joints: check points along the way for limits and collision
+        (reach is not in question, and a singularity only troubles Cartesian motion)."""
         spread = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
         n = max(1, math.ceil(spread / 0.05))
         for k in range(1, n + 1):
             q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
-            self.check_joints(q, what if k == n else f"{what} (on the way)")
+            self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)
 
     def tcp_pose(self, q: Sequence[float]) -> list[float]:
         return matrix_pose(forward(self.arm, q, self.tcp))

@@ -1,0 +1,167 @@
+"""The cell's collision model and the joint-space refusals: nothing is sent for a bad target.
+
+Refusals go through the UR5 backend's public `start` with ur_rtde replaced by a recording
+stand-in (the dry-run robot behind a spy), so the tests see exactly which commands would have
+reached the robot: none, for every limit.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.backends.ur5.backend import SimulatedClock, UR5Backend
+from bt_gasket.backends.ur5.cell import Box
+from bt_gasket.backends.ur5.config import RobotConfig, load_robot_config
+from bt_gasket.backends.ur5.dryrun import DryRunRobot
+from bt_gasket.backends.ur5.frames import CellFrames
+from bt_gasket.backends.ur5.rtde_link import RtdeInterfaces
+from bt_gasket.errors import ConfigError, SafetyLimitError
+
+MOVES = {"moveL", "moveJ", "servoL", "speedL", "forceMode"}
+
+
+class Spy:
+    """The dry-run robot, recording every method called on it."""
+
+    def __init__(self, robot: DryRunRobot) -> None:
+        self.robot = robot
+        self.calls: list[str] = []
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self.robot, name)
+        if not callable(attr):
+            return attr
+
+        def call(*args: Any) -> Any:
+            self.calls.append(name)
+            return attr(*args)
+        return call
+
+    def sent(self) -> list[str]:
+        return [c for c in self.calls if c in MOVES]
+
+
+def spied(config: RobotConfig) -> tuple[UR5Backend, Spy]:
+    clock = SimulatedClock()
+    w = config.world_in_base
+    frames = CellFrames(w.x, w.y, w.z, w.yaw, config.yaw_offset, config.neutral_yaw)
+    spy = Spy(DryRunRobot(config, frames, clock.now))
+    backend = UR5Backend(config, interfaces=lambda: RtdeInterfaces(spy, spy, spy), clock=clock)
+    return backend.connect(), spy
+
+
+def run(backend: UR5Backend, motion: Any) -> str:
+    handle = backend.start(motion)
+    for _ in range(3000):
+        status, feedback = handle.poll()
+        if status.name != "RUNNING":
+            assert status.name == "SUCCESS", feedback
+            return feedback
+        backend.advance(0.02)
+    raise AssertionError("still running")
+
+
+def config(**kw: Any) -> RobotConfig:
+    return RobotConfig(gripper={"kind": "none"}, **kw)
+
+
+def test_home_and_the_middle_of_the_table_are_clear() -> None:
+    cfg = config()
+    cell = cfg.cell_model()
+    assert cell.collision(cfg.home_joints) is None
+    backend, spy = spied(cfg)
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.05, 0.3), 0.2))
+    run(backend, PressUntil())
+    assert "servoL" in spy.sent()
+
+
+@pytest.mark.parametrize(("q", "hit"), [
+    ((0.5, 0.3, -1.2, -1.8, 1.57, 0.0), "of the table"),  # the shoulder lowered into the table
+    ((0.0, -1.57, 2.5, 2.5, 1.57, 0.0), "forearm would come within 3 mm of the gripper"),
+])
+def test_collisions_are_named(q: tuple, hit: str) -> None:
+    reason = config().cell_model().collision(q)
+    assert reason is not None and hit in reason
+
+
+def test_the_upright_arm_meets_a_camera_mount_over_the_base() -> None:
+    cfg = config(cell={"camera_mount": {"center": (0.0, -0.42, 1.05), "size": (0.2, 0.2, 0.1)}})
+    upright = (0.0, -math.pi / 2, 0.0, -math.pi / 2, 0.0, 0.0)
+    reason = cfg.cell_model().collision(upright)
+    assert reason is not None and "camera mount" in reason
+    assert config().cell_model().collision(upright) is None  # the default camera is elsewhere
+
+
+def test_box_distance_is_signed() -> None:
+    box = Box("b", (0.0, 0.0, 0.0), (0.2, 0.2, 0.2), yaw=math.pi / 4)
+    import numpy as np
+    d = box.distance(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.3], [0.2, 0.0, 0.0]]))
+    assert d[0] == pytest.approx(-0.1) and d[1] == pytest.approx(0.2)
+    assert d[2] == pytest.approx(0.2 - 0.1 * math.sqrt(2))  # a corner points along x
+
+
+# --- a target past each limit is refused before any command -----------------------------
+
+@pytest.mark.parametrize(("cfg", "motion", "reason"), [
+    # reach: straight over the base, where no tool-down solution exists
+    (config(), MoveTo(Pose(0.0, -0.42, 0.2, 0.0), 0.2), "base axis"),
+    # a joint limit: wrist 3 may not turn far enough for this yaw
+    (config(limits={"joint_limits": [[-6.28, 6.28]] * 5 + [[-1.2, 1.2]]}),
+     MoveTo(Pose(0.1, 0.0, 0.1, 1.5), 0.2), "wrist 3 joint"),
+    # a singularity: demanding a well-conditioned arm refuses the stretched far side
+    (config(limits={"min_manipulability": 0.06}), MoveTo(Pose(0.0, 0.3, 0.02, 0.0), 0.2),
+     "near a singularity"),
+    # collision: a fixture box in the forearm's way
+    (config(cell={"obstacles": [{"center": (0.0, -0.2, 0.35), "size": (0.6, 0.1, 0.1)}]}),
+     MoveTo(Pose(0.0, 0.1, 0.05, 0.0), 0.2), "obstacle 1"),
+    # a press whose line down runs the gripper into a box on the table
+    (config(cell={"obstacles": [{"center": (0.25, -0.4, 0.28), "size": (0.2, 0.2, 0.02)}]}),
+     PressUntil(max_travel=0.06), "obstacle 1"),
+    # a slide along a line that passes over the base axis
+    (config(), Slide.along([(-0.25, -0.40), (0.3, -0.44)]), "base axis"),
+])
+def test_a_target_past_a_limit_is_refused_and_nothing_is_sent(
+        cfg: RobotConfig, motion: Any, reason: str) -> None:
+    backend, spy = spied(cfg)
+    with pytest.raises(SafetyLimitError, match=reason):
+        backend.start(motion)
+    assert spy.sent() == []
+    assert backend.summary()["refused"] == 1
+
+
+def test_home_from_the_table_lifts_straight_up_first() -> None:
+    backend, spy = spied(config())
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.03, 0.0), 0.2))
+    spy.calls.clear()
+    run(backend, Home())
+    assert spy.sent()[:2] == ["moveL", "moveJ"]
+    assert backend.tcp_pose().z == pytest.approx(0.30, abs=1e-3)
+
+
+def test_the_guard_refuses_a_command_the_motion_checks_never_saw() -> None:
+    # a tight joint range set after the motion was planned: the next command is refused
+    backend, spy = spied(config())
+    handle = backend.start(MoveTo(Pose(0.0, 0.0, 0.05, 0.0), 0.2))
+    assert handle.poll()[0].name == "RUNNING"
+    guard = backend._require_link().guard
+    tight = config(limits={"joint_limits": [[-0.1, 0.1]] * 6})
+    guard.joint_space.joint_limits = tight.limits.joint_ranges
+    spy.calls.clear()
+    with pytest.raises(SafetyLimitError, match="past its limit"):
+        backend._require_link().cmd("moveL", [0.0, 0.42, 0.05, math.pi, 0, 0], 0.2, 1.2, True)
+    assert spy.sent() == []
+
+
+def test_robot_yaml_home_pose_must_agree_with_the_joints(tmp_path: Path) -> None:
+    path = tmp_path / "robot.yaml"
+    path.write_text("dry_run: {home_pose: [0.0, -0.40, 0.30, 0.0]}\n")
+    with pytest.raises(ConfigError, match=r"dry_run.*from where home_joints put the TCP"):
+        load_robot_config(path)
+    path.write_text("home_joints: [-1.0758, -1.5193, -1.6563, -1.5371, 1.5727, 0.4934]\n")
+    with pytest.raises(ConfigError, match="outside the workspace box"):
+        load_robot_config(path)
