@@ -165,3 +165,31 @@ def test_robot_yaml_home_pose_must_agree_with_the_joints(tmp_path: Path) -> None
     path.write_text("home_joints: [-1.0758, -1.5193, -1.6563, -1.5371, 1.5727, 0.4934]\n")
     with pytest.raises(ConfigError, match="outside the workspace box"):
         load_robot_config(path)
+
+
+# --- bt-gasket check-cell -----------------------------------------------------------------
+
+def test_check_cell_reports_the_reachable_table_and_accepts_the_default_cell(
+        capsys: pytest.CaptureFixture) -> None:
+    from bt_gasket.cli import main
+
+    assert main(["check-cell", "--grid", "0.1", "--json"]) == 0
+    import json
+    report = json.loads(capsys.readouterr().out)
+    assert report["trials_ok"] and report["trial_points_unreachable"] == []
+    assert 0 < report["reachable_points"] < report["table_points"]  # the far corners are not
+    assert report["reachable_radius_m"][1] <= 0.85
+
+
+def test_check_cell_refuses_trials_that_could_draw_under_a_fixture(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from bt_gasket.cli import main
+
+    path = tmp_path / "robot.yaml"
+    path.write_text("cell:\n  obstacles:\n"
+                    "    - {center: [0.3, 0.2, 0.15], size: [0.3, 0.3, 0.05]}\n")
+    assert main(["check-cell", str(path), "--grid", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert "refused:" in err and "obstacle 1" in err
+    assert main(["check-cell", str(path), "--grid", "0"]) == 2
+    assert "--grid" in capsys.readouterr().err

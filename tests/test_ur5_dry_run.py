@@ -146,7 +146,9 @@ def test_dry_run_with_the_twin_in_the_loop_sees_the_twin(
         "setTcp", "setPayload", "moveJ"]
 
 
-def test_shadow_motion_fails_when_either_side_fails_and_stops_the_other() -> None:
+def test_the_shadowed_robot_feels_the_twin_and_fails_when_it_finds_nothing() -> None:
+    # its own pretend surface (2 cm) does not count: the "twin" (a second pretend robot here)
+    # has none, so the press finds nothing on either side and the run is told so
     robot = UR5Backend(RobotConfig(dry_run={"surface_z": 0.02}), dry_run=True).connect()
     twin = UR5Backend(RobotConfig(dry_run={"surface_z": -1.0}), dry_run=True).connect()
     both = TwinShadowBackend(robot, twin)
@@ -155,10 +157,28 @@ def test_shadow_motion_fails_when_either_side_fails_and_stops_the_other() -> Non
         while handle.poll()[0].name == "RUNNING":
             both.advance(0.02)
     status, feedback = handle.poll()
-    assert status.name == "FAILURE" and feedback.startswith("twin: PressUntil: no 40 N contact")
-    assert handle.robot.poll()[0].name in ("SUCCESS", "FAILURE")  # done or cancelled
+    assert status.name == "FAILURE" and "PressUntil: no 40 N contact" in feedback
+    assert handle.robot.poll()[0].name == handle.twin.poll()[0].name == "FAILURE"
     assert both.summary()["twin"]["motions"] == {"MoveTo": 1, "PressUntil": 1}
     both.close()
+
+
+def test_a_press_ends_on_the_robot_when_the_twin_meets_its_force(tmp_path: Path) -> None:
+    path = tmp_path / "s.jsonl"
+    robot = UR5Backend(RobotConfig(dry_run={"surface_z": -1.0}), dry_run=True,
+                       stream=CommandStream(path)).connect()
+    twin = UR5Backend(RobotConfig(dry_run={"surface_z": 0.02}), dry_run=True).connect()
+    both = TwinShadowBackend(robot, twin)
+    for motion in (MoveTo(Pose(0.0, 0.0, 0.045), 0.2), PressUntil()):
+        handle = both.start(motion)
+        while handle.poll()[0].name == "RUNNING":
+            both.advance(0.02)
+    assert handle.poll()[0].name == "SUCCESS"
+    assert handle.info["contact_z"] < 0.02  # the twin's spring, 2 mm deep at 40 N
+    assert robot.tcp_pose().z == pytest.approx(twin.tcp_pose().z, abs=0.002)
+    both.close()
+    sent = [r["cmd"] for r in read_stream(path) if r["kind"] == "rtde"]
+    assert "servoStop" in sent[sent.index("zeroFtSensor"):]
 
 
 def test_twin_needs_a_dry_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
