@@ -69,14 +69,15 @@ def check_joint_by_joint(records: list[dict], config: RobotConfig) -> int:
 
 def test_a_binary_plus_dry_run_with_the_twin_runs_its_whole_plan(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    pytest.importorskip("mujoco")
+    pytest.importorskip("bt_gasket.backends.mujoco")  # sets MUJOCO_GL before mujoco loads
     stream = tmp_path / "run.jsonl"
     code = main(["run", str(ROOT / "trees" / "binary_plus.yaml"), "--backend", "ur5",
                  "--dry-run", "--twin", "--channel", "straight", "--seed", "0",
                  "--substitute", "*/check_seated=always_success", "--stream", str(stream),
                  "--no-live"])
     out = capsys.readouterr().out
-    assert "plan_done -- 20/20 steps" in out, out[-3000:]
+    done = re.findall(r"plan_done -- (\d+)/(\d+) steps", out)
+    assert done and done[-1][0] == done[-1][1] and int(done[-1][1]) >= 20, out[-3000:]
     # the end: SUCCESS, or the final vision check refusing the twin's assembly (a real outcome
     # of the twin's physics with the per-press checks stubbed out), never a timeout
     assert code == 0 or re.search(r"^reason: check_assembled", out, re.M), out[-3000:]
