@@ -29,7 +29,7 @@ COMMANDS = (
     "trials",
     "table",
     "bench",
-    "check_cell",
+    "check-cell",
 )
 
 
@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"bt_gasket.commands.{name}").register(sub)
+        importlib.import_module(f"bt_gasket.commands.{name.replace('-', '_')}").register(sub)
     return parser
 
 
