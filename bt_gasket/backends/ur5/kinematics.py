@@ -47,7 +47,10 @@ class ArmModel:
     max_joint_speed: tuple[float, ...] = (math.pi,) * 6
 
     def dh(self, i: int, theta: float) -> np.ndarray:
-        ct, st = float(np.cos(theta)), float(np.sin(theta))  # NaN in, NaN out (no raise)
+        if math.isfinite(theta):
+            ct, st = math.cos(theta), math.sin(theta)
+        else:  # a non-finite joint (a config built without validation) gives NaN, not a raise
+            ct = st = math.nan
         ca, sa = math.cos(self.alpha[i]), math.sin(self.alpha[i])
         return np.array([[ct, -st * ca, st * sa, self.a[i] * ct],
                          [st, ct * ca, -ct * sa, self.a[i] * st],
