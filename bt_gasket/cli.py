@@ -34,6 +34,7 @@ COMMANDS = (
     "channels",
     "demos",
     "train-policy",
+    "check-cell",
 )
 
 
