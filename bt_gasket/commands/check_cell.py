@@ -73,7 +73,9 @@ def check_cell(robot: str | None, grid: float) -> dict:
             REACHABLE.ymax - REACHABLE.ymin) / 2
     xs = np.arange(cx - hx + grid / 2, cx + hx, grid)
     ys = np.arange(cy - hy + grid / 2, cy + hy, grid)
-    reached, missed, drawable_missed = [], [], []
+    reached: list[list[float]] = []
+    missed: list[list[float]] = []
+    drawable_missed: list[dict[str, object]] = []
     for y in ys:
         for x in xs:
             why = None

@@ -74,7 +74,7 @@ class KinematicsError(ValueError):
     """A pose the arm cannot take: out of reach, past a limit, at a singularity."""
 
 
-def pose_matrix(vec: Sequence[float]) -> np.ndarray:
+def pose_matrix(vec: Sequence[float] | np.ndarray) -> np.ndarray:
     """A ur_rtde pose [x, y, z, rx, ry, rz] (rotation vector) as a 4x4 transform."""
     t = np.eye(4)
     t[:3, :3] = cv2.Rodrigues(np.asarray(vec[3:6], dtype=float).reshape(3, 1))[0]
@@ -97,7 +97,7 @@ def interpolate_pose(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
     return out
 
 
-def frames(arm: ArmModel, q: Sequence[float]) -> list[np.ndarray]:
+def frames(arm: ArmModel, q: Sequence[float] | np.ndarray) -> list[np.ndarray]:
     """The seven frames T_0^0 .. T_0^6 of the DH chain at joints q."""
     out = [np.eye(4)]
     for i in range(6):
@@ -105,7 +105,8 @@ def frames(arm: ArmModel, q: Sequence[float]) -> list[np.ndarray]:
     return out
 
 
-def forward(arm: ArmModel, q: Sequence[float], tcp: Sequence[float] | None = None) -> np.ndarray:
+def forward(arm: ArmModel, q: Sequence[float] | np.ndarray,
+            tcp: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
     """The flange (or, with tcp, the TCP) transform in the base frame."""
     t = frames(arm, q)[-1]
     return t @ pose_matrix(tcp) if tcp is not None else t
@@ -223,7 +224,8 @@ def manipulability(arm: ArmModel, q: Sequence[float]) -> float:
     return abs(float(np.linalg.det(jacobian(arm, q))))  # = sqrt(det(J J^T)) for square J
 
 
-def joint_motion_time(arm: ArmModel, q0: Sequence[float], q1: Sequence[float],
+def joint_motion_time(arm: ArmModel, q0: Sequence[float] | np.ndarray,
+                      q1: Sequence[float] | np.ndarray,
                       speed: float, acceleration: float) -> float:
     """moveJ's time: the slowest joint, trapezoidal at min(speed, its limit) and acceleration."""
     worst = 0.0
