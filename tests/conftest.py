@@ -45,10 +45,20 @@ def cli_backends(monkeypatch: pytest.MonkeyPatch) -> CliBackends:
 @pytest.fixture(autouse=True)
 def _channel_registry_is_per_test(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """A channel file one test registers (process-wide, and exported to BT_GASKET_CHANNELS for
-    child processes) must not show up in the next test's list of channels."""
-    from bt_gasket.geometry import channel_registry
+    child processes) must not show up in the next test's list of channels; what a wider
+    fixture registered stays."""
+    import os
 
-    monkeypatch.delenv(channel_registry.ENV, raising=False)
-    channel_registry._reset()
+    from bt_gasket.geometry import channel_registry as registry
+
+    before = dict(registry._user)
+    env = os.environ.get(registry.ENV)
     yield
-    channel_registry._reset()
+    if env is None:
+        os.environ.pop(registry.ENV, None)
+    else:
+        os.environ[registry.ENV] = env
+    if dict(registry._user) != before:
+        registry._reset()
+        for definition in before.values():
+            registry.register(definition)
