@@ -14,6 +14,7 @@ import pyarrow.parquet as pq  # noqa: E402
 
 from bt_gasket.cli import main  # noqa: E402
 from bt_gasket.errors import ConfigError  # noqa: E402
+from bt_gasket.geometry.workspace import HOME  # noqa: E402
 from bt_gasket.learning.dataset import (  # noqa: E402
     ACTION_NAMES,
     ENV_NAMES,
@@ -110,8 +111,8 @@ def test_demos_command_records_the_demonstrator_at_ten_hz_and_resumes(
     (episode,) = iter_episodes(out)
     assert episode.image.shape[1:] == (96, 96, 3)
     # The tree starts at home: the first samples show the tool there, commanded to stay.
-    np.testing.assert_allclose(episode.state[0, :3], [0.0, -0.40, 0.30], atol=2e-3)
-    np.testing.assert_allclose(episode.action[0, :3], [0.0, -0.40, 0.30], atol=2e-3)
+    np.testing.assert_allclose(episode.state[0, :3], HOME.position, atol=2e-3)
+    np.testing.assert_allclose(episode.action[0, :3], HOME.position, atol=2e-3)
     assert np.abs(episode.environment_state).sum(axis=1).min() > 0  # the first look's estimate
     assert main(argv) == 0  # resumed: nothing more to record
     assert read_info(out)["total_episodes"] == 1

@@ -13,12 +13,13 @@ import pytest
 from bt_gasket.backends import MujocoConfig, make_backend
 from bt_gasket.backends.base import Backend
 from bt_gasket.executive import run_tree
+from bt_gasket.geometry.workspace import HOME
 from bt_gasket.learning.policies import register_policy
 from bt_gasket.tree import load_tree, load_tree_string
 
 pytestmark = pytest.mark.twin
 TREES = Path(__file__).resolve().parents[1] / "trees"
-GOAL = np.array([0.05, -0.30, 0.25])
+GOAL = HOME.position + np.array([0.05, 0.10, -0.05])  # 12 cm from home: reached in 2.5 s
 
 
 class Toward:

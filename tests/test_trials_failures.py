@@ -44,7 +44,7 @@ def test_a_killed_fork_server_loses_its_trials_which_rerun_and_leave_no_orphans(
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
     proc = subprocess.Popen(
         [sys.executable, "-m", "bt_gasket.cli", "trials", str(waits), "--channel", "straight",
-         "-n", "2", "--jobs", "2", "--time-limit", "30", "--out", str(out), "--quiet"],
+         "-n", "2", "--jobs", "2", "--time-limit", "300", "--out", str(out), "--quiet"],
         env=env, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 90
