@@ -5,7 +5,6 @@ and the shared envelope's refusals before anything moves."""
 from __future__ import annotations
 
 import math
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -74,21 +73,14 @@ def test_twin_refuses_an_unsafe_servo_stream(motion: Servo, message: str) -> Non
 
 def mocked_robot(config: RobotConfig) -> tuple[UR5Backend, RtdeInterfaces]:
     """Autospec mocks of ur_rtde's interfaces, animated by the dry-run robot."""
-    rtde_control = pytest.importorskip("rtde_control")
-    rtde_receive = pytest.importorskip("rtde_receive")
-    rtde_io = pytest.importorskip("rtde_io")
+    pytest.importorskip("rtde_control")
+    from rtde_mocks import driven_mocks
+
     clock = SimulatedClock()
     w = config.world_in_base
     frames = CellFrames(w.x, w.y, w.z, w.yaw, config.yaw_offset, config.neutral_yaw)
     sim = DryRunRobot(config, frames, clock.now)
-    mocks = []
-    for cls in (rtde_control.RTDEControlInterface, rtde_receive.RTDEReceiveInterface,
-                rtde_io.RTDEIOInterface):
-        m = mock.create_autospec(cls, instance=True)
-        for name in dir(cls):
-            if not name.startswith("_") and hasattr(sim, name):
-                getattr(m, name).side_effect = getattr(sim, name)
-        mocks.append(m)
+    mocks = driven_mocks(sim)
     ifaces = RtdeInterfaces(*mocks)
     return UR5Backend(config, interfaces=lambda: ifaces, clock=clock).connect(), ifaces
 

@@ -16,6 +16,7 @@ rtde_receive = pytest.importorskip("rtde_receive")
 rtde_io = pytest.importorskip("rtde_io")
 
 import py_trees  # noqa: E402
+from rtde_mocks import driven_mocks  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from bt_gasket.backends.base import (  # noqa: E402
@@ -55,14 +56,7 @@ def mocked_backend(config: RobotConfig, tilt_deg: float = 0.0) -> tuple[UR5Backe
     if tilt_deg:
         down = Rotation.from_rotvec(sim._pose[3:6])
         sim._pose[3:6] = (Rotation.from_euler("x", tilt_deg, degrees=True) * down).as_rotvec()
-    mocks = []
-    for cls in (rtde_control.RTDEControlInterface, rtde_receive.RTDEReceiveInterface,
-                rtde_io.RTDEIOInterface):
-        m = mock.create_autospec(cls, instance=True)
-        for name in dir(cls):
-            if not name.startswith("_") and hasattr(sim, name):
-                getattr(m, name).side_effect = getattr(sim, name)
-        mocks.append(m)
+    mocks = driven_mocks(sim)
     backend = UR5Backend(config, interfaces=lambda: RtdeInterfaces(*mocks), clock=clock)
     return backend.connect(), mocks[0]
 

@@ -26,6 +26,7 @@ rtde_receive = pytest.importorskip("rtde_receive")
 rtde_io = pytest.importorskip("rtde_io")
 
 from fake_robotiq import FakeRobotiq  # noqa: E402
+from rtde_mocks import driven_mocks  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from bt_gasket.backends.base import (  # noqa: E402
@@ -111,14 +112,7 @@ def frames_of(config: RobotConfig) -> CellFrames:
 def mocked_backend(config: RobotConfig, gripper: Any = None) -> tuple[UR5Backend, mock.Mock]:
     clock = SimulatedClock()
     sim = DryRunRobot(config, frames_of(config), clock.now)
-    mocks = []
-    for cls in (rtde_control.RTDEControlInterface, rtde_receive.RTDEReceiveInterface,
-                rtde_io.RTDEIOInterface):
-        m = mock.create_autospec(cls, instance=True)
-        for name in dir(cls):
-            if not name.startswith("_") and hasattr(sim, name):
-                getattr(m, name).side_effect = getattr(sim, name)
-        mocks.append(m)
+    mocks = driven_mocks(sim)
     backend = UR5Backend(config, interfaces=lambda: RtdeInterfaces(*mocks), clock=clock,
                          gripper=gripper)
     return backend, mocks[0]

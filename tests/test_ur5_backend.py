@@ -18,6 +18,7 @@ rtde_receive = pytest.importorskip("rtde_receive")
 rtde_io = pytest.importorskip("rtde_io")
 
 import py_trees  # noqa: E402
+from rtde_mocks import driven_mocks  # noqa: E402
 
 from bt_gasket.backends.base import (  # noqa: E402
     Backend,
@@ -49,14 +50,7 @@ def animated_mocks(config: RobotConfig, clock: SimulatedClock) -> RtdeInterfaces
     frames = CellFrames(config.world_in_base.x, config.world_in_base.y, config.world_in_base.z,
                         config.world_in_base.yaw, config.yaw_offset, config.neutral_yaw)
     sim = DryRunRobot(config, frames, clock.now)
-    mocks = []
-    for cls in (rtde_control.RTDEControlInterface, rtde_receive.RTDEReceiveInterface,
-                rtde_io.RTDEIOInterface):
-        m = mock.create_autospec(cls, instance=True)
-        for name in dir(cls):
-            if not name.startswith("_") and hasattr(sim, name):
-                getattr(m, name).side_effect = getattr(sim, name)
-        mocks.append(m)
+    mocks = driven_mocks(sim)
     return RtdeInterfaces(*mocks)
 
 
