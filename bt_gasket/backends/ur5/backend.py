@@ -222,19 +222,21 @@ class UR5Backend:
     # --- motions -----------------------------------------------------------------------------
 
     def start(self, motion: Motion) -> UrMotion:
-        """Check the motion against the envelope, then send its first commands (never blocks)."""
+        """Check the motion against the envelope, then stop the running one and send the new
+        motion's first commands (never blocks); a refused motion sends nothing."""
         link = self._require_link()
         if self.fault is not None:
             raise RobotFaultError(f"robot stopped: {self.fault}")
-        if self._active is not None and self._active.running:
-            self._active.cancel()
         now = self.clock.now()
         try:
             handle = self._plan(motion)
         except (SafetyLimitError, BackendError) as exc:
+            # refused before anything is sent: a running motion (inside the envelope) goes on
             self.refused += 1
             self.stream.write("refused", now, motion=motion_to_dict(motion), reason=str(exc))
             raise
+        if self._active is not None and self._active.running:
+            self._active.cancel()
         self.stream.motion(now, motion)
         kind = type(motion).__name__
         self.motion_counts[kind] = self.motion_counts.get(kind, 0) + 1
