@@ -205,7 +205,8 @@ def load_camera(path: str | Path) -> CameraModel:
                           f"together, got {width}x{height}")
     if not math.isfinite(table_z):
         raise ConfigError(f"{p}: table_z must be a finite height in metres, got {table_z}")
-    assert K is not None and cam_to_world is not None
+    if K is None or cam_to_world is None:
+        raise ConfigError(f"{p}: K and cam_to_world must be matrices, not null")
     # pixel_to_table inverts K (or the homography) and the camera's pose: a singular one
     # would raise LinAlgError, or map every pixel to infinity, deep inside perception.
     for key, arr in (("K", K), ("homography", homography), ("cam_to_world", cam_to_world)):
