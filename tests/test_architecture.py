@@ -73,6 +73,7 @@ ALLOWED: dict[tuple[str, str], str] = {
     ("bt_gasket.backends.ur5.camera", "bt_gasket.backends.factory"): "shim (load_camera)",
     # Channel files are read with the tree language's line-marking YAML reader (errors only).
     ("bt_gasket.geometry.channel_files", "bt_gasket.tree.source"): "parse_yaml, lazy",
+    ("bt_gasket.backends.mujoco.param_files", "bt_gasket.tree.source"): "parse_yaml, lazy",
     # A node's tag in tree files is the registry's rule; the events only name nodes with it.
     ("bt_gasket.events", "bt_gasket.tree.registry"): "kind_of, lazy",
 }

@@ -46,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     twin = p.add_argument_group("twin (applies to every trial)")
     twin.add_argument("--twin-param", action="append", default=[], metavar="KEY=VALUE",
                       help="override a physical parameter, e.g. rope.young=1e5 (repeatable)")
+    twin.add_argument("--twin-params", metavar="FILE", default=None,
+                      help="a twin-parameter file (calibrate-rope's rope.yaml); --twin-param "
+                      "wins over it")
     twin.add_argument("--grasp", choices=("friction", "attach"), default="friction",
                       help="friction: jaws hold the rope by contact (default); attach: an "
                       "idealised weld")
@@ -71,15 +74,19 @@ def main(args: argparse.Namespace) -> int:
     args.trees = [str(tree_path(tree)) for tree in args.trees]  # shipped names -> files
     for tree in args.trees:
         validate_tree(tree)
-    backend_options = {"twin_param": sorted(args.twin_param), "grasp": args.grasp,
-                       "no_freeze": args.no_freeze}
-    from bt_gasket.backends.mujoco.options import parse_overrides
+    from bt_gasket.backends.mujoco.options import merged_overrides
     from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 
+    overrides = merged_overrides(args)  # the file's settings under the flags'; read once here
     try:  # a malformed or unknown parameter fails here, once, not in every trial
-        with_overrides(TwinParams(), parse_overrides(backend_options["twin_param"]))
+        with_overrides(TwinParams(), overrides)
     except ValueError as exc:
         raise ConfigError(f"--twin-param: {exc}") from None
+    # The workers get the merged settings as flags, so they need not read the file (the
+    # flags as typed when there is none: the fingerprints of earlier batches stay valid).
+    flags = (sorted(f"{k}={v!r}" for k, v in overrides.items()) if args.twin_params
+             else sorted(args.twin_param))
+    backend_options = {"twin_param": flags, "grasp": args.grasp, "no_freeze": args.no_freeze}
     executor = create_executor(args.executor, args.jobs, args.address, preload=WORKER_PRELOAD)
     tasks = make_tasks(args.trees, channels, range(args.seed, args.seed + args.n),
                        time_limit=args.time_limit, period=args.period,

@@ -76,6 +76,7 @@ def base_record(task: TrialTask) -> dict[str, Any]:
         "backend": task.backend, "time_limit": task.time_limit, "period": task.period,
         "status": "CRASH", "reason": "not started", "host": socket.gethostname(),
         "code_version": task.code_version,
+        "twin_param": list(task.backend_options.get("twin_param", [])),
     }
 
 

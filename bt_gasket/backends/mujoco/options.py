@@ -29,6 +29,9 @@ def add_arguments(group: argparse._ArgumentGroup) -> None:
     group.add_argument("--twin-param", action="append", default=[], metavar="KEY=VALUE",
                        help="override a physical parameter, e.g. rope.young=1e5 (repeatable; "
                             "see docs/twin.md)")
+    group.add_argument("--twin-params", metavar="FILE", default=None,
+                       help="a twin-parameter file, e.g. the rope.yaml of `bt-gasket "
+                            "calibrate-rope`; --twin-param wins over it")
     group.add_argument("--no-freeze", action="store_true",
                        help="step physics even when nothing can touch the rope (slower)")
 
@@ -47,9 +50,18 @@ def parse_overrides(items: list[str]) -> dict[str, float]:
     return out
 
 
+def merged_overrides(args: argparse.Namespace) -> dict[str, float]:
+    """--twin-params FILE's settings, then each --twin-param over them (the flag wins)."""
+    from bt_gasket.backends.mujoco.param_files import load_twin_params
+
+    file = getattr(args, "twin_params", None)
+    base = load_twin_params(file) if file else {}
+    return {**base, **parse_overrides(list(getattr(args, "twin_param", []) or []))}
+
+
 def config_from_args(args: argparse.Namespace) -> MujocoConfig:
     """The MujocoConfig the flags describe (a bad --twin-param is a one-line ConfigError)."""
-    overrides = parse_overrides(list(getattr(args, "twin_param", []) or []))
+    overrides = merged_overrides(args)
     channel = getattr(args, "channel", "straight")
     if channel not in channel_names() and not is_channel_file(channel):
         raise ConfigError(f"--channel {channel!r}: unknown channel; expected one of "
