@@ -343,15 +343,15 @@ def calibrate(measured: Measurements, base: TwinParams | None = None,
     params = base or TwinParams()
     settings: dict[str, FittedSetting] = {}
     warnings: list[str] = []
-    size = measured.rope or RopeSize()
-    if size.length_cm is not None:
-        params = _with(params, length=size.length_cm / 100)
-        settings["rope.length"] = FittedSetting(value=size.length_cm / 100,
-                                                fitted_to="measured with a ruler")
-    if size.mass_g is not None:
-        params = _with(params, mass=size.mass_g / 1000)
-        settings["rope.mass"] = FittedSetting(value=size.mass_g / 1000,
-                                              fitted_to="weighed on a kitchen scale")
+    if measured.rope is not None:  # its weight per metre, on the twin's gasket length
+        size = measured.rope
+        per_metre = size.mass_g / 1000 / (size.length_cm / 100)
+        params = _with(params, mass=per_metre * params.rope.length)
+        settings["rope.mass"] = FittedSetting(
+            value=float(f"{params.rope.mass:.5g}"),
+            fitted_to=f"weighed: {size.mass_g:g} g over {size.length_cm:g} cm "
+                      f"({1000 * per_metre:.4g} g/m over the twin's "
+                      f"{100 * params.rope.length:.4g} cm)")
     each: dict[float, float] = {}
     residual_n = 0.0
     for _ in range(2 if measured.press_in and measured.droop else 1):
@@ -406,9 +406,9 @@ def simulate_measurements(params: TwinParams, like: Measurements) -> Measurement
     """The readings this twin rope gives in the tests `like` describes (its overhangs, pin,
     groove and piece): the round trip's input, and the default rope's example file."""
     out: dict[str, object] = {}
-    if like.rope is not None:
-        out["rope"] = RopeSize(length_cm=round(100 * params.rope.length, 3),
-                               mass_g=round(1000 * params.rope.mass, 3))
+    if like.rope is not None:  # the same weight per metre
+        out["rope"] = RopeSize(length_cm=like.rope.length_cm, mass_g=round(
+            like.rope.length_cm / 100 * params.rope.mass / params.rope.length * 1000, 3))
     if like.droop:
         out["droop"] = [Droop(overhang_cm=d.overhang_cm,
                               drop_cm=round(100 * droop_drop(params, d.overhang_cm / 100), 2))

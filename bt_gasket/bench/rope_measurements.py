@@ -10,7 +10,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from bt_gasket.backends.mujoco.param_files import line_of
 from bt_gasket.errors import ConfigError
@@ -24,10 +32,11 @@ class _Strict(BaseModel):
 
 
 class RopeSize(_Strict):
-    """The whole gasket, on the ruler and the kitchen scale (sets rope.length, rope.mass)."""
+    """A length of the rope on the ruler and the kitchen scale: its weight per metre (which,
+    over the twin's gasket length, sets rope.mass; the droop depends on it)."""
 
-    length_cm: float | None = Field(None, gt=0, le=500)
-    mass_g: float | None = Field(None, gt=0, le=5000)
+    length_cm: float = Field(gt=0, le=500)
+    mass_g: float = Field(gt=0, le=5000)
 
 
 class Droop(_Strict):
@@ -36,13 +45,14 @@ class Droop(_Strict):
     overhang_cm: float = Field(gt=0, le=60)
     drop_cm: float = Field(gt=0)
 
-    @model_validator(mode="after")
-    def _below(self) -> Droop:
-        if self.drop_cm >= self.overhang_cm:
-            raise ValueError(f"drop_cm {self.drop_cm:g} must be less than overhang_cm "
-                             f"{self.overhang_cm:g} (the tip cannot fall further than its "
-                             "length)")
-        return self
+    @field_validator("drop_cm")
+    @classmethod
+    def _below(cls, drop: float, info: ValidationInfo) -> float:
+        overhang = info.data.get("overhang_cm")
+        if overhang is not None and drop >= overhang:
+            raise ValueError(f"drop_cm {drop:g} must be less than overhang_cm {overhang:g} "
+                             "(the tip cannot fall further than its length)")
+        return drop
 
 
 class PinBend(_Strict):
@@ -54,12 +64,14 @@ class PinBend(_Strict):
     residual_deg: float = Field(ge=0, description="the bend left once it stopped moving; 0: "
                                 "it sprang back straight (an elastic rope)")
 
-    @model_validator(mode="after")
-    def _kept(self) -> PinBend:
-        if self.residual_deg >= self.bend_deg:
-            raise ValueError(f"residual_deg {self.residual_deg:g} must be less than bend_deg "
-                             f"{self.bend_deg:g} (a rope keeps less than it was bent)")
-        return self
+    @field_validator("residual_deg")
+    @classmethod
+    def _kept(cls, residual: float, info: ValidationInfo) -> float:
+        bend = info.data.get("bend_deg")
+        if bend is not None and residual >= bend:
+            raise ValueError(f"residual_deg {residual:g} must be less than bend_deg {bend:g} "
+                             "(a rope keeps less than it was bent)")
+        return residual
 
 
 class PressIn(_Strict):
