@@ -16,10 +16,12 @@ from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.bench.rope_fit import (
     EI_TOLERANCE,
     TWIN_GROOVE_HALF,
+    calibrate,
     check_linear,
+    elastica_drop,
     simulate_measurements,
 )
-from bt_gasket.bench.rope_measurements import Droop, load_measurements
+from bt_gasket.bench.rope_measurements import Droop, Measurements, load_measurements
 from bt_gasket.cli import main
 
 pytestmark = pytest.mark.twin
@@ -83,6 +85,19 @@ def test_a_droop_set_no_linear_rope_gives_is_refused_naming_the_odd_overhang(
     assert len(err.splitlines()) == 1
     assert "the 10 cm overhang (drop 2.4 cm) disagrees" in err and "--accept-nonlinear" in err
     assert not out.exists()
+
+
+def test_a_linear_ropes_droops_pass_the_check_on_the_twin() -> None:
+    """The heavy elastica of a continuous linear rod (a real, linear rope) is not flagged,
+    though the twin's discrete rod droops differently at each overhang."""
+    rope = TwinParams()
+    droops = [Droop(overhang_cm=c, drop_cm=round(100 * elastica_drop(rope, c / 100), 2))
+              for c in (10, 15, 20)]
+    assert [d.drop_cm for d in droops] == pytest.approx([0.84, 4.03, 10.42], abs=0.02)
+    result = calibrate(Measurements(droop=droops), rope)
+    assert result.warnings == ()
+    young = result.overrides()["rope.young"]
+    assert all(abs(v / young - 1) <= EI_TOLERANCE for v in result.young_per_overhang.values())
 
 
 def test_overhangs_within_the_tolerance_pass_and_an_accepted_outlier_is_a_warning() -> None:

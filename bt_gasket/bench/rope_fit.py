@@ -23,6 +23,7 @@ one twin setting the test depends on:
 
 The rod's damping is raised for the tests (scaled with 1 / sqrt(E), about critical for the
 slowest mode): statics do not depend on it, and the tests settle in well under a second.
+`python -m bt_gasket.bench.rope_fit` prints the round trip of docs/results.md.
 """
 
 from __future__ import annotations
@@ -36,13 +37,14 @@ from typing import Any
 import numpy as np
 
 from bt_gasket.backends.mujoco.param_files import FittedSetting, TwinParamsFile
-from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.bench.rope_measurements import Droop, Measurements, PinBend, PressIn, RopeSize
 from bt_gasket.errors import ConfigError
 from bt_gasket.geometry.channels import Pose2D, straight
 
-__all__ = ["EI_TOLERANCE", "Calibration", "NonlinearDroopError", "calibrate", "droop_drop",
-           "pin_residual", "press_in_force", "simulate_measurements"]
+__all__ = ["EI_TOLERANCE", "Calibration", "NonlinearDroopError", "calibrate", "check_linear",
+           "droop_drop", "elastica_drop", "fit_interference", "fit_yield", "fit_young",
+           "pin_residual", "press_in_force", "report", "simulate_measurements"]
 
 EI_TOLERANCE = 0.20  # each overhang's EI within 20 % of their geometric mean
 TWIN_GROOVE_HALF = straight().inner_width / 2  # every shipped channel's 0.5 in groove
@@ -422,3 +424,66 @@ def simulate_measurements(params: TwinParams, like: Measurements) -> Measurement
         force = press_in_force(params, press.groove_width_mm / 1000, press.piece_length_cm / 100)
         out["press_in"] = press.model_copy(update={"force_n": round(force, 2)})
     return Measurements.model_validate(out)
+
+
+def elastica_drop(params: TwinParams, overhang: float) -> float:
+    """Drop (m) of a continuous, linear (Euler-Bernoulli) rod with the twin rope's EI and
+    weight: the heavy elastica EI theta'' = -w (L - s) cos theta, clamped level. A real
+    rope that is linear gives these drops; the twin's discrete rod gives others (its young is
+    a model setting), which is why the fit simulates the twin rather than using the formula.
+    """
+    from scipy.integrate import solve_bvp
+
+    rope = params.rope
+    weight = rope.mass / rope.length * 9.81
+    ei = _ei(params)
+    s = np.linspace(0.0, overhang, 200)
+
+    def slope(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.vstack([y[1], -weight * (overhang - x) * np.cos(y[0]) / ei])
+
+    solved = solve_bvp(slope, lambda a, b: np.array([a[0], b[1]]), s, np.zeros((2, s.size)),
+                       tol=1e-8, max_nodes=100_000)
+    return float(np.trapezoid(np.sin(solved.sol(s)[0]), s))
+
+
+def report(ropes: dict[str, dict[str, float]] | None = None) -> str:
+    """Markdown: the round trip and a linear rope's overhangs, per twin rope (docs/results.md)."""
+    import time
+
+    ropes = ropes or {"41 vertices (default)": {},
+                      "121 vertices": {"rope.vertices": 121, "rope.young": 1.07e6}}
+    known = {"rope.young": 2.5e6, "rope.yield_curvature": 15.0, "rope.radius": 0.0066}
+    like = Measurements(droop=[Droop(overhang_cm=c, drop_cm=1.0) for c in (10, 15, 20)],
+                        pin_bend=PinBend(residual_deg=1.0), press_in=PressIn(force_n=1.0))
+    lines = ["| twin rope | readings of the known rope | fitted young | yield 1/m | "
+             "interference mm | CPU s | a linear rope's young per overhang |",
+             "|---|---|---|---|---|---|---|"]
+    for label, change in ropes.items():
+        base = with_overrides(TwinParams(), change)
+        readings = simulate_measurements(with_overrides(base, known), like)
+        started = time.process_time()
+        fitted = calibrate(readings, base).overrides()
+        cpu = time.process_time() - started
+        assert readings.droop and readings.pin_bend and readings.press_in
+        shown = (", ".join(f"{d.drop_cm:g}" for d in readings.droop) + " cm; "
+                 f"{readings.pin_bend.residual_deg:g} deg; {readings.press_in.force_n:g} N")
+        linear = [Droop(overhang_cm=c, drop_cm=round(100 * elastica_drop(TwinParams(), c / 100),
+                                                     2)) for c in (10, 15, 20)]
+        mean, each = fit_young(base, linear)
+        spread = ", ".join(f"{k:g} cm {100 * (v / mean - 1):+.0f} %" for k, v in each.items())
+        lines.append(
+            f"| {label} | {shown} | {fitted['rope.young']:.4g} | "
+            f"{fitted['rope.yield_curvature']:.3f} | "
+            f"{1000 * (fitted['rope.radius'] - TWIN_GROOVE_HALF):.4f} | {cpu:.1f} | "
+            f"{spread} (mean {mean:.3g}) |")
+    truth = (f"| known | | {known['rope.young']:.4g} | {known['rope.yield_curvature']:.3f} | "
+             f"{1000 * (known['rope.radius'] - TWIN_GROOVE_HALF):.4f} | | linear rope: E 1e6 "
+             "(the default's EI), drops " + ", ".join(
+                 f"{100 * elastica_drop(TwinParams(), c / 100):.2f}" for c in (10, 15, 20))
+             + " cm |")
+    return "\n".join([*lines, truth])
+
+
+if __name__ == "__main__":
+    print(report())
