@@ -14,6 +14,7 @@ import yaml
 from bt_gasket.backends.mujoco.param_files import load_twin_params
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.bench.rope_fit import (
+    DEVELOPED_ON,
     EI_TOLERANCE,
     TWIN_GROOVE_HALF,
     calibrate,
@@ -27,7 +28,7 @@ from bt_gasket.cli import main
 pytestmark = pytest.mark.twin
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-KNOWN = {"rope.young": 2.5e6, "rope.yield_curvature": 15.0, "rope.radius": 0.0066}
+KNOWN = DEVELOPED_ON  # young 2.5e6, yield 15 /m, radius 6.6 mm (0.25 mm interference)
 
 
 def write(path: Path, data: object) -> Path:

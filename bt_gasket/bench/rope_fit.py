@@ -447,42 +447,47 @@ def elastica_drop(params: TwinParams, overhang: float) -> float:
     return float(np.trapezoid(np.sin(solved.sol(s)[0]), s))
 
 
+DEVELOPED_ON = {"rope.young": 2.5e6, "rope.yield_curvature": 15.0, "rope.radius": 0.0066}
+HELD_OUT = {"rope.young": 5.0e5, "rope.yield_curvature": 30.0, "rope.radius": 0.00645}
+
+
 def report(ropes: dict[str, dict[str, float]] | None = None) -> str:
-    """Markdown: the round trip and a linear rope's overhangs, per twin rope (docs/results.md)."""
+    """Markdown: known ropes fitted back, and a linear rope's overhangs, per twin rope."""
     import time
 
     ropes = ropes or {"41 vertices (default)": {},
                       "121 vertices": {"rope.vertices": 121, "rope.young": 1.07e6}}
-    known = {"rope.young": 2.5e6, "rope.yield_curvature": 15.0, "rope.radius": 0.0066}
     like = Measurements(droop=[Droop(overhang_cm=c, drop_cm=1.0) for c in (10, 15, 20)],
                         pin_bend=PinBend(residual_deg=1.0), press_in=PressIn(force_n=1.0))
-    lines = ["| twin rope | readings of the known rope | fitted young | yield 1/m | "
-             "interference mm | CPU s | a linear rope's young per overhang |",
-             "|---|---|---|---|---|---|---|"]
+    linear = [Droop(overhang_cm=c, drop_cm=round(100 * elastica_drop(TwinParams(), c / 100), 2))
+              for c in (10, 15, 20)]
+    lines = ["| twin rope | known rope | its readings | fitted young (known) | yield 1/m | "
+             "interference mm | CPU s |", "|---|---|---|---|---|---|---|"]
+    spreads = []
     for label, change in ropes.items():
         base = with_overrides(TwinParams(), change)
-        readings = simulate_measurements(with_overrides(base, known), like)
-        started = time.process_time()
-        fitted = calibrate(readings, base).overrides()
-        cpu = time.process_time() - started
-        assert readings.droop and readings.pin_bend and readings.press_in
-        shown = (", ".join(f"{d.drop_cm:g}" for d in readings.droop) + " cm; "
-                 f"{readings.pin_bend.residual_deg:g} deg; {readings.press_in.force_n:g} N")
-        linear = [Droop(overhang_cm=c, drop_cm=round(100 * elastica_drop(TwinParams(), c / 100),
-                                                     2)) for c in (10, 15, 20)]
+        for name, known in (("developed on", DEVELOPED_ON), ("held out", HELD_OUT)):
+            readings = simulate_measurements(with_overrides(base, known), like)
+            started = time.process_time()
+            fitted = calibrate(readings, base).overrides()
+            cpu = time.process_time() - started
+            assert readings.droop and readings.pin_bend and readings.press_in
+            shown = (", ".join(f"{d.drop_cm:g}" for d in readings.droop) + " cm; "
+                     f"{readings.pin_bend.residual_deg:g} deg; {readings.press_in.force_n:g} N")
+            lines.append(
+                f"| {label} | {name} | {shown} | {fitted['rope.young']:.4g} "
+                f"({known['rope.young']:.4g}) | {fitted['rope.yield_curvature']:.3f} "
+                f"({known['rope.yield_curvature']:g}) | "
+                f"{1000 * (fitted['rope.radius'] - TWIN_GROOVE_HALF):.4f} "
+                f"({1000 * (known['rope.radius'] - TWIN_GROOVE_HALF):.2f}) | {cpu:.1f} |")
         mean, each = fit_young(base, linear)
-        spread = ", ".join(f"{k:g} cm {100 * (v / mean - 1):+.0f} %" for k, v in each.items())
-        lines.append(
-            f"| {label} | {shown} | {fitted['rope.young']:.4g} | "
-            f"{fitted['rope.yield_curvature']:.3f} | "
-            f"{1000 * (fitted['rope.radius'] - TWIN_GROOVE_HALF):.4f} | {cpu:.1f} | "
-            f"{spread} (mean {mean:.3g}) |")
-    truth = (f"| known | | {known['rope.young']:.4g} | {known['rope.yield_curvature']:.3f} | "
-             f"{1000 * (known['rope.radius'] - TWIN_GROOVE_HALF):.4f} | | linear rope: E 1e6 "
-             "(the default's EI), drops " + ", ".join(
-                 f"{100 * elastica_drop(TwinParams(), c / 100):.2f}" for c in (10, 15, 20))
-             + " cm |")
-    return "\n".join([*lines, truth])
+        spreads.append(f"{label}: " + ", ".join(f"{k:g} cm {100 * (v / mean - 1):+.0f} %"
+                                                for k, v in each.items())
+                       + f" (mean young {mean:.3g})")
+    drops = ", ".join(f"{d.drop_cm:.2f}" for d in linear)
+    return "\n".join([*lines, "", f"A linear rope (heavy elastica, the default's EI; drops {drops}"
+                       " cm at 10, 15, 20 cm), young per overhang against the mean:", "",
+                       *(f"- {s}" for s in spreads)])
 
 
 if __name__ == "__main__":
