@@ -10,7 +10,7 @@ twin_params:
     value: 0.0065
     fitted_to: 'press-in force 4.59 N (10 cm piece, 12.7 mm groove): interference 0.150 mm over the twin''s
       6.350 mm half-groove'
-    residual: 0.0001
+    residual: -0.0008
     residual_unit: N
   rope.young:
     value: 1001000.0
