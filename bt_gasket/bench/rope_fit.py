@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_gasket.backends.mujoco.param_files import FittedSetting, TwinParamsFile
+from bt_gasket.backends.mujoco.param_files import FittedSetting
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.bench.rope_measurements import Droop, Measurements, PinBend, PressIn, RopeSize
 from bt_gasket.errors import ConfigError
@@ -69,9 +69,6 @@ class Calibration:
 
     def overrides(self) -> dict[str, float]:
         return {key: s.value for key, s in self.settings.items()}
-
-    def to_file(self, source: str) -> TwinParamsFile:
-        return TwinParamsFile(source=source, twin_params=dict(self.settings))
 
 
 # --- the experiments -------------------------------------------------------------------------
@@ -339,8 +336,9 @@ def calibrate(measured: Measurements, base: TwinParams | None = None,
               accept_nonlinear: bool = False) -> Calibration:
     """The twin settings that reproduce the measurements, each with its residual.
 
-    Order: the rope's size, the interference (its radius), then young at that radius (EI
-    depends on both), the interference again at the new young, then the yield curvature.
+    Order: the weight per metre; the interference (the radius), then young at that radius
+    (EI depends on both), twice, since the press-in depends a little on young; then the
+    yield curvature.
     """
     params = base or TwinParams()
     settings: dict[str, FittedSetting] = {}
@@ -355,7 +353,7 @@ def calibrate(measured: Measurements, base: TwinParams | None = None,
                       f"({1000 * per_metre:.4g} g/m over the twin's "
                       f"{100 * params.rope.length:.4g} cm)")
     each: dict[float, float] = {}
-    residual_n = 0.0
+    residual_n, note = 0.0, None
     for _ in range(2 if measured.press_in and measured.droop else 1):
         if measured.press_in:
             delta, residual_n, note = fit_interference(params, measured.press_in)
