@@ -16,6 +16,10 @@ import numpy as np
 from bt_gasket.backends.mujoco.params import GripperParams
 
 TOOL_GEOMS = ("pad_left", "tip_left", "pad_right", "tip_right")
+_NO_FORCES = np.zeros((0, 3))
+_NO_FORCES.flags.writeable = False
+_NO_ROPE = np.zeros(0, dtype=bool)
+_NO_ROPE.flags.writeable = False
 
 
 def yaw_quat(yaw: float) -> np.ndarray:
@@ -105,20 +109,24 @@ class Tool:
 
     def contacts(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """World force on the tool of each of its contacts (K,3), and which touch the rope."""
-        n = data.ncon
-        if n == 0:
-            return np.zeros((0, 3)), np.zeros(0, dtype=bool)
+        # This runs every physics step of a press or slide: each field of the contact list
+        # is read once (the list is already ncon long), and the tool's contacts are picked
+        # by index; the arithmetic on them is unchanged, so the force is the same bit for bit.
         con = data.contact
-        geom = con.geom[:n]
-        first = self.is_tool[geom[:, 0]]
-        second = self.is_tool[geom[:, 1]]
-        adr = con.efc_address[:n]
-        sel = (first ^ second) & (adr >= 0)
-        if not np.any(sel):
-            return np.zeros((0, 3)), np.zeros(0, dtype=bool)
+        geom = con.geom
+        if not len(geom):
+            return _NO_FORCES, _NO_ROPE
+        tool = self.is_tool[geom]
+        if not tool.any():
+            return _NO_FORCES, _NO_ROPE
+        first, second = tool[:, 0], tool[:, 1]
+        adr = con.efc_address
+        sel = np.flatnonzero((first ^ second) & (adr >= 0))
+        if not len(sel):
+            return _NO_FORCES, _NO_ROPE
         adr = adr[sel]
-        dim = con.dim[:n][sel]
-        frame = con.frame[:n][sel].reshape(-1, 3, 3)
+        dim = con.dim[sel]
+        frame = con.frame[sel].reshape(-1, 3, 3)
         efc = data.efc_force
         local = np.zeros((len(adr), 3))
         local[:, 0] = efc[adr]
@@ -127,15 +135,21 @@ class Tool:
         local[tangential, 2] = efc[adr[tangential] + 2]
         world = np.einsum("nij,ni->nj", frame, local)
         # The contact force acts on the second object along the normal (first -> second).
-        sign = np.where(second[sel], 1.0, -1.0)
-        flex = con.flex[:n][sel]
-        other_flex = np.where(second[sel], flex[:, 0], flex[:, 1])
+        on_second = second[sel]
+        sign = np.where(on_second, 1.0, -1.0)
+        flex = con.flex[sel]
+        other_flex = np.where(on_second, flex[:, 0], flex[:, 1])
         return world * sign[:, None], other_flex == self.rope_flex
 
     def force(self, data: mujoco.MjData) -> np.ndarray:
         """Net contact force on the tool (3,), world frame, N."""
         f, _ = self.contacts(data)
         return f.sum(axis=0) if len(f) else np.zeros(3)
+
+    def in_contact(self, data: mujoco.MjData) -> bool:
+        """Whether any contact of the last physics step involves a tool geom."""
+        geom = data.contact.geom
+        return bool(len(geom)) and bool(self.is_tool[geom].any())
 
     def touches_rope(self, data: mujoco.MjData) -> bool:
         _, rope = self.contacts(data)

@@ -84,10 +84,14 @@ class TwinPhysics:
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._warnings = self.data.warning.number
+        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._hand_z = self.tool.hand_qpos + 2
         self._mocap = self.tool.mocap
-        # The freeze floor (rope top or rim, plus the clearance) while the rope has not moved.
+        self._mocap_pos = self.data.mocap_pos
+        # The freeze floor (rope top or rim, plus the clearance) while the rope has not moved,
+        # and the lowest it can be (the rim plus the clearance), which needs no rope at all.
         self._floor: float | None = None
+        self._lowest_floor = channel.height + FREEZE_CLEARANCE
 
     @property
     def time(self) -> float:
@@ -123,8 +127,7 @@ class TwinPhysics:
 
     def tool_in_contact(self) -> bool:
         """Whether any contact of the last physics step involves a tool geom."""
-        d = self.data
-        return d.ncon > 0 and bool(self.tool.is_tool[d.contact.geom].any())
+        return self.tool.in_contact(self.data)
 
     def rope_points(self) -> np.ndarray:
         return self.rope.positions(self.data)
@@ -162,7 +165,7 @@ class TwinPhysics:
         self.stats["steps"] += 1
         # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
         # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
-        if (self._warnings[mujoco.mjtWarning.mjWARN_BADQACC] > self._bad_qacc
+        if (self._warnings[self._badqacc] > self._bad_qacc
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
             self._check_health()
@@ -179,9 +182,11 @@ class TwinPhysics:
         """Nothing can touch anything: rope at rest, not held, tool clear above it all."""
         if not self.freeze_enabled or self.attached_vertex is not None:
             return False
+        tool_z = min(self._qpos[self._hand_z], self._mocap_pos[self._mocap, 2])
+        if tool_z < self._lowest_floor:  # in contact work: decided without touching the rope
+            return False
         if not self.frozen and self.rope.max_speed(self.data) > SETTLE_SPEED:
             return False
-        tool_z = min(self._qpos[self._hand_z], self.data.mocap_pos[self._mocap, 2])
         if self._floor is None:  # the rope moves only in physics steps (and place())
             rope_top = float(self.rope.positions(self.data)[:, 2].max()) + self.params.rope.radius
             self._floor = max(rope_top, self.channel.height) + FREEZE_CLEARANCE
