@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -94,3 +95,50 @@ def test_bench_trials_projects_the_180_trial_table(tmp_path: Path, capsys,
     projected = 180 / figures["trials_per_hour"] * 60
     assert abs(figures["table_180_trials_min"] - projected) <= 0.05 * projected + 0.1
     assert figures["table_180_trials_min"] > figures["table_90_trials_min"]
+
+
+def test_the_wrist_force_is_the_sum_of_mujocos_own_contact_forces_on_the_tool() -> None:
+    twin, _ = _on_mouth()
+    with twin:
+        twin.start(PressUntil(40.0, 0.04, 0.01))
+        twin.advance(1.0)  # pressing: pads on the rope, the rope on the walls
+        model, data, tool = twin.model, twin.data, twin.physics.tool
+        expected = np.zeros(3)
+        touching = 0
+        for i in range(data.ncon):
+            con = data.contact[i]
+            first, second = (bool(tool.is_tool[g]) for g in con.geom)
+            if first == second or con.efc_address < 0:
+                continue
+            local = np.zeros(6)
+            mujoco.mj_contactForce(model, data, i, local)
+            world = con.frame.reshape(3, 3).T @ local[:3]
+            expected += world if second else -world
+            touching += 1
+        assert touching > 0 and np.linalg.norm(expected) > 1.0
+        assert np.allclose(tool.force(data), expected, rtol=1e-9, atol=1e-9)
+        assert twin.physics.tool_in_contact()
+
+
+def test_sleep_is_an_option_a_resting_rope_sleeps_and_a_press_wakes_it() -> None:
+    with MujocoBackend("straight", seed=0, freeze=False) as twin:  # the default: awake
+        twin.advance(0.5)
+        assert twin.data.ntree_awake == twin.model.ntree
+    with MujocoBackend("straight", seed=0, freeze=False, sleep=True) as twin:
+        twin.advance(2.5)  # the settled rope comes to rest, the tool far above it
+        assert twin.data.ntree_awake < twin.model.ntree // 2
+    ch = straight()
+    pose = Pose2D(0.0, 0.05, 0.2)
+    n = TwinParams().rope.vertices
+    with MujocoBackend("straight", channel_pose=pose, sleep=True,
+                       gasket_xy=along_channel(ch, pose, n, ch.length),
+                       gasket_z=ch.height + 0.0085) as twin:
+        p = ch.point_at(0.5, pose)
+        run_motion(twin, MoveTo(Pose(p[0], p[1], ch.height + 0.01,
+                                     across(ch.tangent_at(0.5, pose)))))
+        run_motion(twin, Release(width=0.0))
+        twin.advance(2.5)
+        asleep = twin.data.ntree_awake
+        press = run_motion(twin, PressUntil(40.0, 0.04, 0.01))
+        assert asleep < twin.model.ntree // 2  # the rope slept under the hovering tool
+        assert press.status.name == "SUCCESS" and press.info["peak_force"] >= 40.0

@@ -105,11 +105,12 @@ def twin_vertices() -> int:
     return RopeParams().vertices
 
 
-def _sequence(seed: int, quick: bool) -> dict[str, Any]:
+def _sequence(seed: int, quick: bool, overrides: dict[str, float] | None = None,
+              sleep: bool = False) -> dict[str, Any]:
     from bt_gasket.backends.mujoco import MujocoBackend
     from bt_gasket.bench.scripted import home, pick_place, press_at, slide_along
 
-    twin = MujocoBackend("straight", seed=seed)
+    twin = MujocoBackend("straight", seed=seed, overrides=overrides, sleep=sleep)
     truth = twin.truth()
     ch, pose, r = truth.channel, truth.pose, truth.rope_radius
     order = [0.5, 0.0, 1.0] if quick else [0.5, 0.0, 1.0, 0.25, 0.75]
@@ -139,11 +140,15 @@ def _sequence(seed: int, quick: bool) -> dict[str, Any]:
 
 
 # The two ropes the speed figures are measured on: today's default and the fine rope of the
-# fidelity work (121 vertices, E fitted to the same droop at that spacing).
+# fidelity work (121 vertices, E fitted to the same droop at that spacing, bend hysteresis
+# yielding above 20 /m), on which the goals are judged.
 ROPES: dict[str, dict[str, float]] = {
     "rope_default": {},
-    "rope_121": {"rope.vertices": 121, "rope.young": 1.07e6},
+    "rope_121": {"rope.vertices": 121, "rope.young": 1.07e6, "rope.yield_curvature": 20.0},
 }
+JUDGED_ROPE = "rope_121"
+WHOLE_RUN_RTF = 10.0  # a whole Binary+ run, simulated s per CPU s, on the judged rope
+WHOLE_RUN_CHANNELS = ("straight", "curved")
 RATIO_GOAL = 1.10  # twin CPU / bare mj_step CPU for the same steps, press, slide and transit
 
 
@@ -191,7 +196,43 @@ def _versus_bare(quick: bool, seed: int, overrides: dict[str, float]) -> dict[st
     out["transit_frozen"] = versus_bare(twin, transit, reps)
     twin.close()
     out["worst_ratio"] = max(out[k]["ratio"] for k in ("press", "slide", "transit"))
+    contact_sim = out["press"]["sim_s"] + out["slide"]["sim_s"]
+    contact_cpu = out["press"]["twin_cpu_s"] + out["slide"]["twin_cpu_s"]
+    out["contact_rtf"] = round(contact_sim / max(contact_cpu, 1e-9), 2)
     return out
+
+
+def _sleep_versus_awake(awake: dict[str, Any], asleep: dict[str, Any]) -> dict[str, Any]:
+    """The sequence with MuJoCo's sleep on (an option, not the default), beside it awake."""
+    return {
+        "rtf": asleep["rtf"], "rtf_awake": awake["rtf"],
+        "insertion": asleep.get("insertion"), "insertion_awake": awake.get("insertion"),
+        "alignment": asleep.get("alignment"), "alignment_awake": awake.get("alignment"),
+    }
+
+
+def _whole_run(channel: str, seed: int, overrides: dict[str, float]) -> dict[str, Any]:
+    """A whole Binary+ run (perception, planning, recovery, rendering) on the twin: its
+    real-time factor on one core, start-up (scene build and settling) included."""
+    from bt_gasket.backends.mujoco import MujocoBackend
+    from bt_gasket.executive import run_tree
+    from bt_gasket.tree import load_tree
+    from bt_gasket.tree.shipped import resolve_tree
+
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    twin = MujocoBackend(channel, seed=seed, overrides=overrides)
+    result = run_tree(load_tree(resolve_tree("binary_plus")), twin)
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    outcome = judge(twin)
+    twin.close()
+    sim = float(result.backend_time)
+    return {
+        "status": str(result.status), "ticks": int(result.ticks), "sim_s": round(sim, 2),
+        "cpu_s": round(cpu, 2), "rtf": round(sim / max(cpu, 1e-9), 2),
+        "rtf_wall": round(sim / max(wall, 1e-9), 2),
+        "insertion_bin": outcome.get("insertion_bin"),
+        "alignment_bin": outcome.get("alignment_bin"),
+    }
 
 
 def _frames(n: int) -> dict[str, float | str]:
@@ -222,6 +263,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "twin_vs_bare": {name: _versus_bare(quick, seed, ov) for name, ov in ROPES.items()
                          if not quick or not ov},
     }
+    if not quick:  # the same scripted sequence and whole Binary+ runs on both ropes
+        figures["sequence_by_rope"] = {name: _sequence(seed, quick, ov)
+                                       for name, ov in ROPES.items()}
+        figures["sequence_sleep_by_rope"] = {name: _sleep_versus_awake(
+            figures["sequence_by_rope"][name], _sequence(seed, quick, ov, sleep=True))
+            for name, ov in ROPES.items()}
+        figures["whole_runs"] = {name: {ch: _whole_run(ch, seed, ov)
+                                        for ch in WHOLE_RUN_CHANNELS}
+                                 for name, ov in ROPES.items()}
     figures["goals"] = {
         "contact_rtf": {"goal": GOALS["contact_rtf"], "got": figures["press_and_slide"]["rtf"]},
         "transit_rtf": {"goal": GOALS["transit_rtf"], "got": figures["transit_frozen"]["rtf"]},
@@ -231,6 +281,19 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "twin_vs_bare_ratio": {"goal": RATIO_GOAL, "got": max(
             v["worst_ratio"] for v in figures["twin_vs_bare"].values())},
     }
+    if not quick:
+        runs = figures["whole_runs"]
+        judged = min(r["rtf"] for r in runs[JUDGED_ROPE].values())
+        default = min(r["rtf"] for r in runs["rope_default"].values())
+        figures["goals"]["twin_vs_bare_ratio"]["rope"] = JUDGED_ROPE
+        figures["goals"]["twin_vs_bare_ratio"]["got"] = (
+            figures["twin_vs_bare"][JUDGED_ROPE]["worst_ratio"])
+        figures["goals"]["twin_vs_bare_ratio"]["rope_default"] = (
+            figures["twin_vs_bare"]["rope_default"]["worst_ratio"])
+        figures["goals"]["whole_run_rtf"] = {
+            "goal": max(WHOLE_RUN_RTF, default), "got": judged, "rope": JUDGED_ROPE,
+            "rope_default": default, "note": "the worse of straight and curved; the goal is "
+            f"{WHOLE_RUN_RTF:g} and not below the default rope's figure of the same run"}
     figures["note"] = ("rtf: simulated s per CPU s of this process (one core); rtf_wall: per "
                        "wall s; MuJoCo " + _mujoco_version() + ", dt " + _timestep())
     return figures

@@ -70,6 +70,7 @@ class MujocoBackend:
         grasp: str = "friction",
         image_size: tuple[int, int] = (640, 480),
         freeze: bool = True,
+        sleep: bool = False,
         settle: bool = True,
         record: str | None = None,
         record_fps: float = 10.0,
@@ -98,7 +99,7 @@ class MujocoBackend:
         xml = build_mjcf(self.channel, self.channel_pose, params, self.cameras_spec)
         self.physics = TwinPhysics(xml, params, self.channel, self.cameras_spec,
                                    workspace=WORKSPACE, home=HOME, grasp_mode=grasp,
-                                   freeze=freeze)
+                                   freeze=freeze, sleep=sleep)
         self.clock: Clock = self.physics.clock
         self.tool: ToolSpec = self.physics.tool_spec
         self._time_debt = 0.0

@@ -49,7 +49,7 @@ class TwinPhysics:
 
     def __init__(self, xml: str, params: TwinParams, channel: ChannelDef,
                  cameras: tuple[CameraSpec, ...], *, workspace: Workspace, home: Pose,
-                 grasp_mode: str = "friction", freeze: bool = True) -> None:
+                 grasp_mode: str = "friction", freeze: bool = True, sleep: bool = False) -> None:
         self.params = params
         self.tool_spec = twin_tool(params.gripper)
         self.channel = channel
@@ -58,6 +58,9 @@ class TwinPhysics:
         self.grasp_mode = grasp_mode
         self.freeze_enabled = freeze
         self.model = mujoco.MjModel.from_xml_string(xml)
+        if sleep:  # MuJoCo's sleeping islands: a resting rope costs a fraction of a step
+            self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        self.sleep = sleep
         self.data = mujoco.MjData(self.model)
         self.clock = SimClock(self.data)
         self.rope = RopeState(self.model)
