@@ -142,3 +142,28 @@ def test_sleep_is_an_option_a_resting_rope_sleeps_and_a_press_wakes_it() -> None
         press = run_motion(twin, PressUntil(40.0, 0.04, 0.01))
         assert asleep < twin.model.ntree // 2  # the rope slept under the hovering tool
         assert press.status.name == "SUCCESS" and press.info["peak_force"] >= 40.0
+
+
+def test_a_sleeping_plastic_rope_skips_its_yield_check_and_ends_in_the_same_state() -> None:
+    fine = {"rope.vertices": 121, "rope.young": 1.07e6, "rope.yield_curvature": 20.0}
+    ends = []
+    for every_step in (False, True):
+        with MujocoBackend("straight", seed=0, freeze=False, sleep=True, overrides=fine) as twin:
+            physics = twin.physics
+            assert physics.plasticity is not None
+            calls = []
+            check = physics.plasticity.step
+
+            def counted(data: mujoco.MjData, check=check, calls=calls) -> bool:
+                calls.append(1)
+                return check(data)
+
+            physics.plasticity.step = counted
+            if every_step:  # the reference: the yield check on every physics step
+                physics._plastic_step = lambda p=physics: bool(counted(p.data))
+            steps = physics.stats["steps"]
+            twin.advance(2.5)
+            steps = physics.stats["steps"] - steps
+            assert (len(calls) == steps) if every_step else (len(calls) < steps)
+            ends.append((physics.data.qpos.copy(), physics.rope.rest.copy()))
+    assert np.array_equal(ends[0][0], ends[1][0]) and np.array_equal(ends[0][1], ends[1][1])

@@ -95,6 +95,11 @@ class TwinPhysics:
         # and the lowest it can be (the rim plus the clearance), which needs no rope at all.
         self._floor: float | None = None
         self._lowest_floor = channel.height + FREEZE_CLEARANCE
+        # With sleep on, the rope's qpos and rest shape at the last plasticity check that
+        # yielded nothing: a rope that has not moved since (asleep) cannot yield, so the check
+        # is skipped (bit for bit: its inputs are the same).
+        self._unyielded: tuple[np.ndarray, np.ndarray] | None = None
+        self._rope_q = (self.rope.qpos_adr[:, None] + np.arange(3)).ravel()
 
     @property
     def time(self) -> float:
@@ -110,11 +115,13 @@ class TwinPhysics:
         self.tool.snap_to_command(self.data)
         mujoco.mj_forward(self.model, self.data)
         self._floor = None
+        self._unyielded = None
 
     def state_written(self) -> None:
         """Call after writing qpos from outside (a restored snapshot): drops what the freeze
         check keeps while the rope does not move."""
         self._floor = None
+        self._unyielded = None
 
     def tcp_pose(self) -> Pose:
         p = self.tool.position(self.data)
@@ -164,7 +171,7 @@ class TwinPhysics:
         self._floor = None
         mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
         if self.plasticity is not None:
-            self.plasticity.step(self.data)
+            self._plastic_step()
         self.stats["steps"] += 1
         # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
         # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
@@ -172,6 +179,19 @@ class TwinPhysics:
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
             self._check_health()
+
+    def _plastic_step(self) -> None:
+        assert self.plasticity is not None
+        if not self.sleep:  # an awake rope moves every step: nothing to skip
+            self.plasticity.step(self.data)
+            return
+        q = self._qpos[self._rope_q]
+        last = self._unyielded
+        if (last is not None and np.array_equal(q, last[0])
+                and np.array_equal(self.rope.rest, last[1])):
+            return
+        yielded = self.plasticity.step(self.data)
+        self._unyielded = None if yielded else (q, self.rope.rest.copy())
 
     def _frozen_step(self) -> None:
         if not self.frozen:
