@@ -50,10 +50,13 @@ class Tool:
         self.jaw_qpos = np.array([model.jnt_qposadr[j] for j in jaws])
         self.jaw_dof = np.array([model.jnt_dofadr[j] for j in jaws])
         self.jaw_range = np.array(model.jnt_range[jaws[0]])
+        self._jaw_lo, self._jaw_hi = (float(v) for v in self.jaw_range)
         self.actuators = np.array(
             [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n)
              for n in ("jaw_left", "jaw_right")]
         )
+        self._jaw_pairs = [(int(a), int(q)) for a, q in zip(self.actuators, self.jaw_qpos,
+                                                            strict=True)]
         self.geoms = np.array(
             [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in TOOL_GEOMS]
         )
@@ -98,12 +101,17 @@ class Tool:
     def snap_to_command(self, data: mujoco.MjData) -> None:
         """Put the hand exactly on its mocap target at rest, and the jaws on their targets
         (used while the rope is frozen and nothing can touch the tool)."""
-        data.qpos[self.hand_qpos:self.hand_qpos + 3] = data.mocap_pos[self.mocap]
-        data.qpos[self.hand_qpos + 3:self.hand_qpos + 7] = data.mocap_quat[self.mocap]
-        data.qvel[self.hand_dof:self.hand_dof + 6] = 0.0
-        lo, hi = self.jaw_range
-        data.qpos[self.jaw_qpos] = np.clip(data.ctrl[self.actuators], lo, hi)
-        data.qvel[self.jaw_dof] = 0.0
+        # Every frozen step calls this: each buffer is looked up once, and the two jaw targets
+        # are clipped as plain floats (np.clip's result, bit for bit, without its overhead).
+        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+        h = self.hand_qpos
+        qpos[h:h + 3] = data.mocap_pos[self.mocap]
+        qpos[h + 3:h + 7] = data.mocap_quat[self.mocap]
+        qvel[self.hand_dof:self.hand_dof + 6] = 0.0
+        lo, hi = self._jaw_lo, self._jaw_hi
+        for actuator, adr in self._jaw_pairs:
+            qpos[adr] = min(max(float(ctrl[actuator]), lo), hi)
+        qvel[self.jaw_dof] = 0.0
 
     # --- contact -----------------------------------------------------------------------------
 
