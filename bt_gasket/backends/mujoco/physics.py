@@ -49,7 +49,7 @@ class TwinPhysics:
 
     def __init__(self, xml: str, params: TwinParams, channel: ChannelDef,
                  cameras: tuple[CameraSpec, ...], *, workspace: Workspace, home: Pose,
-                 grasp_mode: str = "friction", freeze: bool = True) -> None:
+                 grasp_mode: str = "friction", freeze: bool = True, sleep: bool = False) -> None:
         self.params = params
         self.tool_spec = twin_tool(params.gripper)
         self.channel = channel
@@ -58,6 +58,9 @@ class TwinPhysics:
         self.grasp_mode = grasp_mode
         self.freeze_enabled = freeze
         self.model = mujoco.MjModel.from_xml_string(xml)
+        if sleep:  # MuJoCo's sleeping islands: a resting rope costs a fraction of a step
+            self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        self.sleep = sleep
         self.data = mujoco.MjData(self.model)
         self.clock = SimClock(self.data)
         self.rope = RopeState(self.model)
@@ -84,10 +87,19 @@ class TwinPhysics:
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._warnings = self.data.warning.number
+        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._hand_z = self.tool.hand_qpos + 2
         self._mocap = self.tool.mocap
-        # The freeze floor (rope top or rim, plus the clearance) while the rope has not moved.
+        self._mocap_pos = self.data.mocap_pos
+        # The freeze floor (rope top or rim, plus the clearance) while the rope has not moved,
+        # and the lowest it can be (the rim plus the clearance), which needs no rope at all.
         self._floor: float | None = None
+        self._lowest_floor = channel.height + FREEZE_CLEARANCE
+        # With sleep on, the rope's qpos and rest shape at the last plasticity check that
+        # yielded nothing: a rope that has not moved since (asleep) cannot yield, so the check
+        # is skipped (bit for bit: its inputs are the same).
+        self._unyielded: tuple[np.ndarray, np.ndarray] | None = None
+        self._rope_q = (self.rope.qpos_adr[:, None] + np.arange(3)).ravel()
 
     @property
     def time(self) -> float:
@@ -103,11 +115,13 @@ class TwinPhysics:
         self.tool.snap_to_command(self.data)
         mujoco.mj_forward(self.model, self.data)
         self._floor = None
+        self._unyielded = None
 
     def state_written(self) -> None:
         """Call after writing qpos from outside (a restored snapshot): drops what the freeze
         check keeps while the rope does not move."""
         self._floor = None
+        self._unyielded = None
 
     def tcp_pose(self) -> Pose:
         p = self.tool.position(self.data)
@@ -123,8 +137,7 @@ class TwinPhysics:
 
     def tool_in_contact(self) -> bool:
         """Whether any contact of the last physics step involves a tool geom."""
-        d = self.data
-        return d.ncon > 0 and bool(self.tool.is_tool[d.contact.geom].any())
+        return self.tool.in_contact(self.data)
 
     def rope_points(self) -> np.ndarray:
         return self.rope.positions(self.data)
@@ -158,14 +171,27 @@ class TwinPhysics:
         self._floor = None
         mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
         if self.plasticity is not None:
-            self.plasticity.step(self.data)
+            self._plastic_step()
         self.stats["steps"] += 1
         # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
         # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
-        if (self._warnings[mujoco.mjtWarning.mjWARN_BADQACC] > self._bad_qacc
+        if (self._warnings[self._badqacc] > self._bad_qacc
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
             self._check_health()
+
+    def _plastic_step(self) -> None:
+        assert self.plasticity is not None
+        if not self.sleep:  # an awake rope moves every step: nothing to skip
+            self.plasticity.step(self.data)
+            return
+        q = self._qpos[self._rope_q]
+        last = self._unyielded
+        if (last is not None and np.array_equal(q, last[0])
+                and np.array_equal(self.rope.rest, last[1])):
+            return
+        yielded = self.plasticity.step(self.data)
+        self._unyielded = None if yielded else (q, self.rope.rest.copy())
 
     def _frozen_step(self) -> None:
         if not self.frozen:
@@ -179,9 +205,11 @@ class TwinPhysics:
         """Nothing can touch anything: rope at rest, not held, tool clear above it all."""
         if not self.freeze_enabled or self.attached_vertex is not None:
             return False
+        tool_z = min(self._qpos[self._hand_z], self._mocap_pos[self._mocap, 2])
+        if tool_z < self._lowest_floor:  # in contact work: decided without touching the rope
+            return False
         if not self.frozen and self.rope.max_speed(self.data) > SETTLE_SPEED:
             return False
-        tool_z = min(self._qpos[self._hand_z], self.data.mocap_pos[self._mocap, 2])
         if self._floor is None:  # the rope moves only in physics steps (and place())
             rope_top = float(self.rope.positions(self.data)[:, 2].max()) + self.params.rope.radius
             self._floor = max(rope_top, self.channel.height) + FREEZE_CLEARANCE
