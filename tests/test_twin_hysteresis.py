@@ -84,3 +84,24 @@ def test_yield_curvature_is_a_twin_parameter() -> None:
     twin.close()
     with pytest.raises(ConfigError, match="must be a finite number >= 0"):
         create(parser.parse_args(["--twin-param", "rope.yield_curvature=-1"]))
+
+
+def test_a_plastic_rope_laid_with_kinks_settles_without_diverging() -> None:
+    """Laid along the trapezoid's sharp polyline (74 degree kinks at single vertices) onto the
+    mouth from a tenth of the way round: the rest shape yields to the laid shape before the
+    first step, so the rope settles on the mouth (it diverged in 0.06 s when the first step
+    felt the kinks against a straight rest)."""
+    from bt_gasket.backends.mujoco.sampling import along_channel
+    from bt_gasket.geometry.channels import Pose2D, channel_def
+
+    ch, pose = channel_def("trapezoid"), Pose2D(0.0, 0.05, 0.2)
+    overrides = {"rope.vertices": VERTICES, "rope.young": 1.07e6, "rope.yield_curvature": 20.0}
+    xy = along_channel(ch, pose, VERTICES, RopeParams().length, start_s=0.1)
+    twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
+                         gasket_z=ch.height + 0.0085, settle=False, freeze=False,
+                         overrides=overrides)
+    twin.advance(1.0)
+    z = twin.truth().vertices[:, 2]
+    twin.close()
+    assert z.min() > ch.height  # still on the mouth, none of it thrown off
+    assert z.max() < ch.height + 0.015

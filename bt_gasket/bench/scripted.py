@@ -122,3 +122,57 @@ def slide_along(backend: Backend, channel: ChannelDef, pose: Pose2D, s0: float, 
 
 def home(backend: Backend) -> Result:
     return run_motion(backend, Home())
+
+
+def stability_run(channel: str, seed: int, overrides: dict[str, float] | None = None) -> str:
+    """One randomised stability trial of the twin's rope: the seed's dropped gasket settles on
+    the table; then the same rope, laid on the mouth of the channel from a random arc
+    fraction, settles there and takes a 40 N press at a random point. Returns "ok" or the
+    divergence message."""
+    from bt_gasket.backends.mujoco import MujocoBackend
+    from bt_gasket.backends.mujoco.rope import lay_along_groove
+    from bt_gasket.errors import SimulationDivergedError
+
+    rng = np.random.default_rng(10_000 + seed)
+    try:
+        dropped = MujocoBackend(channel, seed=seed, overrides=overrides, image_size=(64, 48))
+        pose, params = dropped.channel_pose, dropped.params
+        dropped.close()
+        ch = dropped.channel
+        xy = lay_along_groove(ch, pose, params.rope.vertices, params.rope.length,
+                              start_s=float(rng.uniform(0.0, 1.0)) if ch.closed else 0.0)
+        twin = MujocoBackend(channel, seed=seed, channel_pose=pose, gasket_xy=xy,
+                             gasket_z=ch.height + params.rope.radius + 0.002,
+                             overrides=overrides, image_size=(64, 48))
+        press_at(twin, ch, pose, float(rng.uniform(0.1, 0.9)))
+        twin.advance(0.5)
+        twin.close()
+    except SimulationDivergedError as exc:
+        return str(exc)
+    return "ok"
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """`python -m bt_gasket.bench.scripted stability RUNS [KEY=VALUE ...]`: RUNS seeds per
+    channel of stability_run at the defaults (plus overrides); prints the divergence rate."""
+    import sys
+
+    from bt_gasket.geometry.channels import CHANNEL_KINDS
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) < 2 or args[0] != "stability":
+        raise SystemExit("usage: python -m bt_gasket.bench.scripted stability RUNS [KEY=VALUE ...]")
+    runs = int(args[1])
+    overrides = {k: float(v) for k, _, v in (a.partition("=") for a in args[2:])}
+    diverged = 0
+    for kind in CHANNEL_KINDS:
+        for seed in range(runs):
+            outcome = stability_run(kind, seed, overrides)
+            diverged += outcome != "ok"
+            print(f"{kind} seed {seed}: {outcome}", flush=True)
+    total = runs * len(CHANNEL_KINDS)
+    print(f"diverged {diverged} of {total}")
+
+
+if __name__ == "__main__":
+    main()

@@ -98,6 +98,8 @@ class TwinPhysics:
     def place(self, rope_points: np.ndarray, tool_pose: Pose, half_opening: float) -> None:
         """Lay the rope at rope_points (N,3) and put the tool at rest at tool_pose."""
         self.rope.set_positions(self.data, rope_points)
+        if self.plasticity is not None:
+            self.plasticity.lay(self.data)
         self.tool.command(self.data, tool_pose.position, tool_pose.yaw)
         self.tool.set_jaws(self.data, half_opening)
         self.tool.snap_to_command(self.data)

@@ -82,6 +82,14 @@ class BendPlasticity:
         _, psi = _turns(self.rope.rest)
         return np.linalg.norm(psi, axis=1) / self.spacing
 
+    def lay(self, data: mujoco.MjData) -> None:
+        """Yield the rest shape to a freshly laid rope, as if it had been bent into its shape
+        slowly: call it after placing the rope, before the first step. Left to the first
+        step instead, the rod feels the laid bends against its straight rest for one step;
+        on a rope laid with kinks (a sharp polyline's 74 degree corner) that impulse spun the
+        twist hinges up to 8600 rad/s and diverged within 0.06 s."""
+        self.step(data)
+
     def relax(self, data: mujoco.MjData) -> None:
         """Take the current shape as the rest shape: a braid left in a shape for a while
         (pressed into a groove, coiled) creeps into it, so it holds it with no bend stress."""
