@@ -95,13 +95,15 @@ def test_a_plastic_rope_laid_with_kinks_settles_without_diverging() -> None:
     from bt_gasket.geometry.channels import Pose2D, channel_def
 
     ch, pose = channel_def("trapezoid"), Pose2D(0.0, 0.05, 0.2)
-    overrides = {"rope.vertices": VERTICES, "rope.young": 1.07e6, "rope.yield_curvature": 20.0}
+    overrides = {"rope.vertices": VERTICES, "rope.yield_curvature": 20.0}
     xy = along_channel(ch, pose, VERTICES, RopeParams().length, start_s=0.1)
     twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
                          gasket_z=ch.height + 0.0085, settle=False, freeze=False,
                          overrides=overrides)
     twin.advance(1.0)
-    z = twin.truth().vertices[:, 2]
+    v = twin.truth().vertices
     twin.close()
-    assert z.min() > ch.height  # still on the mouth, none of it thrown off
-    assert z.max() < ch.height + 0.015
+    from bt_gasket.evaluation.truth import aligned_mask
+
+    assert aligned_mask(v, ch, pose).all()  # all of it still over the groove...
+    assert v[:, 2].max() < ch.height + 0.015  # ...none of it thrown up

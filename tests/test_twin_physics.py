@@ -13,6 +13,7 @@ import pytest
 
 from bt_gasket.backends.base import Grasp, MoveTo, Pose, PressUntil, Release, Status
 from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.backends.mujoco.params import TwinParams
 from bt_gasket.backends.mujoco.sampling import along_channel
 from bt_gasket.bench.scripted import (
     GRASP_BELOW_AXIS,
@@ -28,7 +29,8 @@ from bt_gasket.geometry.channels import Pose2D, straight
 
 pytestmark = pytest.mark.twin
 
-POSE = Pose2D(0.04, 0.02, math.radians(20))  # a yawed channel exercises every transform
+POSE = Pose2D(0.04, 0.02, math.radians(20))
+N = TwinParams().rope.vertices  # a yawed channel exercises every transform
 PRESS_S = 0.3
 
 
@@ -41,7 +43,7 @@ def on_mouth() -> dict:
     """A rope laid on the mouth of the straight channel, left alone, pressed, then slid."""
     ch = straight()
     twin = MujocoBackend("straight", channel_pose=POSE,
-                         gasket_xy=along_channel(ch, POSE, 41, ch.length),
+                         gasket_xy=along_channel(ch, POSE, N, ch.length),
                          gasket_z=ch.height + 0.0085)
     out: dict = {"twin": twin, "channel": ch, "length0": rope_length(twin.truth().vertices)}
     twin.advance(2.0)
@@ -58,7 +60,7 @@ def on_mouth() -> dict:
 @pytest.fixture(scope="module")
 def on_table() -> dict:
     """A straight rope on the table: grasp its middle, lift 5 cm, carry it, then miss."""
-    n = 41
+    n = N
     xy = np.column_stack([np.linspace(-0.3365, 0.3365, n), np.full(n, -0.22)])
     twin = MujocoBackend("straight", channel_pose=Pose2D(0.0, 0.12, 0.0), gasket_xy=xy)
     mid = n // 2
@@ -192,11 +194,12 @@ def test_an_exploding_state_raises_and_stays_broken() -> None:
 
 
 def test_bending_stiffness_matches_beam_theory_and_the_droop_calibration() -> None:
-    from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
-    from bt_gasket.bench.rope_calibration import droop
+    from bt_gasket.backends.mujoco.params import with_overrides
+    from bt_gasket.backends.mujoco.rope import droop
 
     # small deflection of a long overhang: Euler-Bernoulli's w L^4 / 8 EI
-    stiff = with_overrides(TwinParams(), {"rope.young": 1e8})
+    # (1e9 Pa: a 1 cm sag of the 60 cm overhang; at 1e8 it sags 12 cm, no longer small)
+    stiff = with_overrides(TwinParams(), {"rope.young": 1e9})
     rope = stiff.rope
     spacing = rope.length / (rope.vertices - 1)
     overhang = (round(0.6 / spacing)) * spacing
@@ -208,19 +211,19 @@ def test_bending_stiffness_matches_beam_theory_and_the_droop_calibration() -> No
 
 
 def test_idealised_attachment_holds_and_lets_go() -> None:
-    n = 41
-    xy = np.column_stack([np.linspace(-0.3365, 0.3365, n), np.full(n, -0.22)])
+    xy = np.column_stack([np.linspace(-0.3365, 0.3365, N), np.full(N, -0.22)])
     twin = MujocoBackend("straight", channel_pose=Pose2D(0.0, 0.12, 0.0), gasket_xy=xy,
                          grasp="attach")
-    x, y, z = twin.truth().vertices[10]
+    k = N // 4  # a quarter along, 17 cm from the middle
+    x, y, z = twin.truth().vertices[k]
     run_motion(twin, MoveTo(Pose(x, y, z - GRASP_BELOW_AXIS, math.pi / 2)))
     assert run_motion(twin, Grasp()).status == Status.SUCCESS
     run_motion(twin, MoveTo(Pose(x, y, z + 0.08, math.pi / 2)))
-    assert twin.truth().vertices[10, 2] > z + 0.07
+    assert twin.truth().vertices[k, 2] > z + 0.07
     run_motion(twin, Release())
     run_motion(twin, MoveTo(Pose(x, y, z + 0.12, math.pi / 2)))
     twin.advance(1.5)
-    assert twin.truth().vertices[10, 2] < 0.01  # fell back to the table once released
+    assert twin.truth().vertices[k, 2] < 0.01  # fell back to the table once released
     run_motion(twin, MoveTo(Pose(0.3, -0.3, 0.003, 0.0)))
     assert run_motion(twin, Grasp()).status == Status.FAILURE
 

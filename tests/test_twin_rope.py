@@ -1,5 +1,5 @@
-"""The fine rope: fine enough to follow the groove's tightest bend, as stiff as the droop-
-calibrated 41-vertex rope, and seated without being jammed."""
+"""The default rope: fine enough to follow the groove's tightest bend, as stiff as the droop-
+calibrated 41-vertex rope it replaced, and seated without being jammed."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
 
 pytestmark = pytest.mark.twin
 
-FINE = {"rope.vertices": 121, "rope.young": 1.07e6}
+OLD = {"rope.vertices": 41, "rope.young": 1.0e6}  # the rope before issue 12
 
 
-def test_the_fine_rope_follows_the_tightest_bend_of_every_channel() -> None:
-    rope = with_overrides(TwinParams(), FINE).rope
+def test_the_rope_follows_the_tightest_bend_of_every_channel() -> None:
+    rope = TwinParams().rope
     spacing = rope.length / (rope.vertices - 1)
     assert spacing <= 0.006
     # The rope's axis hugging a sharp island corner bends at the half-groove radius; its
@@ -30,30 +30,31 @@ def test_the_fine_rope_follows_the_tightest_bend_of_every_channel() -> None:
               for k in CHANNEL_KINDS if channel_def(k).closed)
     assert spacing**2 / (8 * rho) <= 0.001
     # and the flexcomp accepts a spacing below the rope's diameter
-    twin = MujocoBackend("trapezoid", seed=0, settle=False, overrides=FINE)
+    twin = MujocoBackend("trapezoid", seed=0, settle=False)
     vertices = twin.truth().vertices
     twin.close()
     assert len(vertices) == 121
     assert np.linalg.norm(np.diff(vertices, axis=0), axis=1) == pytest.approx(spacing, rel=1e-3)
 
 
-def test_the_fine_rope_droops_as_todays_rope() -> None:
-    today = grid_droop(TwinParams())  # 41 vertices, grid flexcomp: 12.09 cm over 20 cm
-    fine = with_overrides(TwinParams(), FINE)
-    assert droop(fine) == pytest.approx(today, rel=0.05)
+def test_the_rope_droops_as_the_41_vertex_rope_did() -> None:
+    before = grid_droop(with_overrides(TwinParams(), OLD))  # grid flexcomp: 12.09 cm over 20 cm
+    assert droop(TwinParams()) == pytest.approx(before, rel=0.05)
+    # and at the old modulus it would not: its edges no longer stretch (10.97 cm)
+    assert droop(with_overrides(TwinParams(), {"rope.young": 1.0e6})) < before * 0.95
 
 
 def test_a_seated_rope_at_rest_is_not_jammed() -> None:
     """A rope seated round the trapezoid whose bends have crept into the groove's shape (the
     plastic rope's rest shape relaxed to it) is held by the soft squeeze of its interference
-    fit, not jammed: the walls push on it with less than its weight times ten."""
+    fit, not jammed: the walls push on it with less than its weight times ten. Only with
+    the opt-in soft section layer: with the default stiff walls it is jammed (138 N)."""
     ch = channel_def("trapezoid")
     pose = Pose2D(0.0, 0.05, 0.2)
-    base = TwinParams()
-    base = dataclasses.replace(base, solver=dataclasses.replace(base.solver,
-                                                                wall_solimp=SOFT_SECTION))
-    params = with_overrides(base, FINE | {"rope.yield_curvature": 20.0})
-    xy = lay_along_groove(ch, pose, 121, params.rope.length, start_s=0.1)
+    base = TwinParams()  # the default rope and hysteresis (20 /m), with the soft section
+    params = dataclasses.replace(base, solver=dataclasses.replace(base.solver,
+                                                                  wall_solimp=SOFT_SECTION))
+    xy = lay_along_groove(ch, pose, params.rope.vertices, params.rope.length, start_s=0.1)
     twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
                          gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,
                          settle=False, freeze=False)

@@ -44,7 +44,8 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
     max_w = max(c.width for c in cameras)
     max_h = max(c.height for c in cameras)
 
-    wall_assets, walls = channel_mjcf(channel, pose, fr.channel, sol.wall_solimp)
+    wall_assets, walls = channel_mjcf(channel, pose, fr.channel, sol.wall_solimp,
+                                      floor_solimp=sol.solimp)
 
     cams = []
     for c in cameras:

@@ -31,19 +31,32 @@ class RopeParams:
     # rope rest on the mouth until pressed and stay in once pressed (in our MuJoCo tests a
     # 6.35 mm rope fell in by itself and a 6.8 mm one jammed at the mouth).
     radius: float = 0.0065
-    # 41 vertices (16.8 mm spacing): the flexcomp needs spacing > 2 radius; 41 is 1.3x faster
-    # than the 51-vertex maximum and still resolves the 90 degree trapezoid corners.
-    vertices: int = 41
+    # 121 vertices (5.6 mm apart, a `direct` flexcomp): the tightest bend of any shipped
+    # channel is the rope's axis round a sharp island corner, rho = 6.35 mm, where a chord of
+    # length l falls inside the bend by l^2 / (8 rho): 0.62 mm here (5.6 mm at 41 vertices,
+    # which put a seated corner 5 mm inside the wall). 114 vertices is the fewest under the
+    # 6 mm / 1 mm bounds; 121 is the resolution every fidelity check was made at.
+    vertices: int = 121
     # Young's modulus of the rod model, chosen for its bending stiffness EI = E pi r^4 / 4:
-    # E = 1e6 Pa gives EI = 1.4e-3 N m^2, with which a 20 cm overhang droops 12 cm in the
-    # twin (docs/twin.md, droop test), the 10-15 cm a hand droop test of 0.5 in braided
-    # nylon rope shows (EI of order 1e-3 N m^2).
-    young: float = 1.0e6
+    # the droop test (a 20 cm overhang clamped level) is the calibration, 12.09 cm as the
+    # 41-vertex rope drooped, the 10-15 cm a hand droop test of 0.5 in braided nylon rope
+    # shows (EI of order 1e-3 N m^2). 0.85e6 Pa (EI = 1.19e-3 N m^2) droops 12.14 cm at 121
+    # vertices with inextensible edges (rope.py: the edges' solimp; with MuJoCo's default
+    # edge solimp the light vertices let a held rope stretch 2.5 %, which had added to the
+    # droop: 1e6 gave 12.74 cm and 1.07e6 12.09 cm that way).
+    young: float = 0.85e6
     poisson: float = 0.3
     damping: float = 0.01
     # Bend hysteresis (plasticity.py): the rest curvature follows the current one wherever
-    # they differ by more than this, 1/m; 0 = purely elastic. See docs/twin.md for the value.
-    yield_curvature: float = 0.0
+    # they differ by more than this, 1/m; 0 = purely elastic. Nobody has measured it for this
+    # rope, so every trapezoid table carries the band elastic / 30 / 20 / 10. 20 /m because:
+    # a braid keeps part of a bend (a dropped gasket lies in curves, it does not spring
+    # straight), so not elastic; the paper's robot saw corners unseat inserted stretches, so
+    # it springs back noticeably, so not tiny; and the droop test that calibrates EI bends the
+    # rope at most w L^2 / (2 EI) = 15.9 /m at the clamp, which must stay elastic for that
+    # calibration to hold: 20 /m is the lowest value of the band above it (10 /m would yield
+    # in the droop test). At a seated corner (157 /m) it springs back 13 %.
+    yield_curvature: float = 20.0
     # Low on purpose: MuJoCo takes the larger of the two frictions of a pair, so the table,
     # channel and pads set each pair's coefficient.
     friction: float = 0.1
@@ -57,6 +70,13 @@ class FrictionParams:
     channel: float = 0.3  # nylon on 3D-printed PLA / ABS: 0.2-0.35
     pad: float = 1.0  # rubber gripper pads on nylon: 0.8-1.2
     tip: float = 0.3  # the hard plastic jaw tips that press the rope into the groove
+
+
+# The braid is compliant across its section, so the 0.15 mm interference of rope.radius is
+# taken by a soft layer that stiffens to 0.999 over 3 mm: a seated rope at rest (bends relaxed)
+# is squeezed with 3.6 N summed instead of 138 N, under its 0.64 N weight times ten, while a
+# rope laid on the mouth still rests 2.3 mm into it and a 40 N press still seats it.
+SOFT_SECTION: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -74,19 +94,16 @@ class SolverParams:
     # equal-priority pairs average them; the rope's edge constraints use the same solref.
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
-    # The channel's contacts (walls, floor, corner pieces; the channel's priority makes them
-    # govern every pair it is in). Stiff by default, as before; SOFT_SECTION (below) is the
-    # braid's section compliance, which un-jams a seated rope but is not yet the default:
-    # with it the Binary tree on the straight channel ran out of time (36 recoveries).
+    # The channel walls' and corner pieces' contacts (the channel's priority makes them
+    # govern every pair it is in; the floor keeps `solimp`). Stiff by default, as before;
+    # SOFT_SECTION (above) is the braid's section compliance, which un-jams a seated rope but
+    # is not the default: with it, at 121 vertices, a 20 N slide along the straight mouth
+    # diverged after 1.5 s of sliding (MuJoCo warned that the rod's M+K solve was
+    # ill-conditioned), elastic or plastic; with stiff walls the same slide is clean.
     wall_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
     impratio: float = 10.0
 
 
-# The braid is compliant across its section, so the 0.15 mm interference of rope.radius is
-# taken by a soft layer that stiffens to 0.999 over 3 mm: a seated rope at rest (bends relaxed)
-# is squeezed with 3.6 N summed instead of 138 N, under its 0.64 N weight times ten, while a
-# rope laid on the mouth still rests 2.3 mm into it and a 40 N press still seats it.
-SOFT_SECTION: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
 
 
 @dataclass(frozen=True)

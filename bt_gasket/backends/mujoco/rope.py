@@ -38,7 +38,7 @@ def flexcomp_xml(params: TwinParams, z: float, rgba: str) -> str:
     return f"""<flexcomp name="{ROPE_NAME}" type="direct" dim="1" point="{points}"
               element="{edges}" pos="0 0 {z}" radius="{rope.radius}" mass="{rope.mass}"
               rgba="{rgba}">
-      <edge equality="true" solref="{_f(sol.solref)}"/>
+      <edge equality="true" solref="{_f(sol.solref)}" solimp="{_f(sol.solimp)}"/>
       <elasticity young="{rope.young}" poisson="{rope.poisson}" damping="{rope.damping}"/>
       <contact condim="3" friction="{rope.friction} 0.005 0.0001" selfcollide="none"
                {contact}/>

@@ -269,24 +269,28 @@ def _f(values: tuple[float, ...] | list[float] | np.ndarray) -> str:
 
 
 def channel_mjcf(channel: ChannelDef, pose: Pose2D, friction: float,
-                 solimp: tuple[float, ...] | None = None) -> tuple[str, str]:
+                 solimp: tuple[float, ...] | None = None,
+                 floor_solimp: tuple[float, ...] | None = None) -> tuple[str, str]:
     """(asset XML, worldbody geom XML) of the channel body.
 
     priority 1: the channel's own friction governs every pair it is in (rope and jaws sliding
-    on the rim), instead of the larger of the two; so do its solimp (params.py, wall_solimp:
-    the braid's soft section layer) where one is given.
+    on the rim), instead of the larger of the two; so do its solimp where one is given: the
+    walls' and corner pieces' (params.py, wall_solimp: the braid's soft section layer, which
+    takes the rope's sideways interference) and the floor's (floor_solimp, default the same),
+    which a press pushes the rope onto.
     """
     assets: list[str] = []
     geoms: list[str] = []
-    common = f'material="channel" friction="{friction} 0.005 0.0001" priority="1"'
-    if solimp is not None:
-        common += f' solimp="{_f(solimp)}"'
+    base = f'material="channel" friction="{friction} 0.005 0.0001" priority="1"'
+    common = base + (f' solimp="{_f(solimp)}"' if solimp is not None else "")
+    floor = floor_solimp if floor_solimp is not None else solimp
+    on_floor = base + (f' solimp="{_f(floor)}"' if floor is not None else "")
     for i, piece in enumerate(channel_pieces(channel, pose)):
         if isinstance(piece, Box):
             quat = (math.cos(piece.yaw / 2), 0.0, 0.0, math.sin(piece.yaw / 2))
             geoms.append(f'<geom name="channel_{piece.kind}_{i}" type="box" '
                          f'pos="{_f(piece.centre)}" size="{_f(piece.half)}" quat="{_f(quat)}" '
-                         f'{common}/>')
+                         f'{on_floor if piece.kind == "floor" else common}/>')
         else:
             name = f"channel_corner_{i}"
             assets.append(f'<mesh name="{name}" vertex="{_f(piece.vertices().ravel())}"/>')
