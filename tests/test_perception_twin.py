@@ -79,7 +79,9 @@ def test_gasket_lying_in_the_channel_is_seen(kind: str, seated: bool) -> None:
     result = perceive_scene(frame)
     est = result.channel.estimate
     assert math.hypot(est.pose.x - pose.x, est.pose.y - pose.y) < 0.003
-    if kind == "trapezoid" and seated:  # closed and full: its ends meet, no ends to find
+    # closed and full, seated or on the mouth (the plastic rope keeps the laid loop there):
+    # its ends meet, no ends to find
+    if kind == "trapezoid":
         assert result.gasket is None and result.error.code == "gasket_loop"
     else:
         d = distance_to_polyline(result.gasket.estimate.centreline, truth.vertices[:, :2])
