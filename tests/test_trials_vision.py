@@ -117,7 +117,7 @@ def test_overhead_alone_gives_alignment_and_no_insertion() -> None:
 def test_vision_scores_agree_with_the_twins_ground_truth(kind: str, seated: bool) -> None:
     from bt_gasket.backends.mujoco import MujocoBackend
     from bt_gasket.backends.mujoco.params import TwinParams
-    from bt_gasket.backends.mujoco.sampling import along_channel
+    from bt_gasket.backends.mujoco.rope import lay_along_groove
     from bt_gasket.perception import perceive_channel
 
     rope = TwinParams().rope
@@ -126,7 +126,9 @@ def test_vision_scores_agree_with_the_twins_ground_truth(kind: str, seated: bool
     with MujocoBackend(kind, 0, channel_pose=pose) as before:  # the gasket still dropped
         estimate = perceive_channel(before.capture("overhead"))
     z = ch.floor_z + rope.radius if seated else ch.height + rope.radius  # in, or on the mouth
-    xy = along_channel(ch, pose, rope.vertices, rope.length)
+    # along the groove's own centreline: the sharp polyline cuts the filleted corners, and
+    # the fine plastic rope laid on it no longer springs back into shape
+    xy = lay_along_groove(ch, pose, rope.vertices, rope.length)
     with MujocoBackend(kind, 0, channel_pose=pose, gasket_xy=xy, gasket_z=z) as twin:
         truth = judge(twin)
         score = score_frames(twin.capture("overhead"), twin.capture("front"), kind, estimate)
