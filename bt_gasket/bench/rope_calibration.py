@@ -56,23 +56,10 @@ VARIANTS: tuple[dict[str, float], ...] = (
 
 
 def droop(params: TwinParams, overhang: float = 0.2) -> float:
-    """Sag (m) of the tip of a level-clamped overhang under its own weight."""
-    import mujoco  # after the twin package above, which chose the GL backend
+    """Sag (m) of the tip of a level-clamped overhang under its own weight (the twin's own test)."""
+    from bt_gasket.backends.mujoco.rope import droop as rope_droop
 
-    rope = params.rope
-    spacing = rope.length / (rope.vertices - 1)
-    n = round(overhang / spacing) + 2  # two clamped vertices set the slope at the edge
-    mass = rope.mass * (n - 1) * spacing / rope.length
-    xml = f"""<mujoco><option timestep="{params.solver.timestep}" integrator="discrete"/>
-      <worldbody><flexcomp name="r" type="grid" dim="1" count="{n} 1 1"
-        spacing="{spacing} 1 1" pos="0 0 1" radius="{rope.radius}" mass="{mass}">
-        <edge equality="true" solref="{params.solver.solref[0]} 1"/>
-        <elasticity young="{rope.young}" poisson="{rope.poisson}" damping="{rope.damping}"/>
-        <contact contype="0" conaffinity="0"/><pin id="0 1"/></flexcomp></worldbody></mujoco>"""
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    mujoco.mj_step(model, data, nstep=int(6.0 / model.opt.timestep))
-    return float(data.flexvert_xpos[1, 2] - data.flexvert_xpos[-1, 2])
+    return rope_droop(params, overhang)
 
 
 def channel_tests(params: TwinParams) -> dict[str, float]:

@@ -139,14 +139,14 @@ def _sequence(seed: int, quick: bool, overrides: dict[str, float] | None = None,
     return out
 
 
-# The two ropes the speed figures are measured on: today's default and the fine rope of the
-# fidelity work (121 vertices, E fitted to the same droop at that spacing, bend hysteresis
-# yielding above 20 /m), on which the goals are judged.
+# The two ropes the speed figures are measured on: the default (121 vertices, E fitted to the
+# same droop at that spacing, bend hysteresis yielding above 20 /m), on which the goals are
+# judged, and the earlier 41-vertex elastic rope, for the cost of the fine one in the same run.
 ROPES: dict[str, dict[str, float]] = {
+    "rope_41": {"rope.vertices": 41, "rope.young": 1.0e6, "rope.yield_curvature": 0.0},
     "rope_default": {},
-    "rope_121": {"rope.vertices": 121, "rope.young": 1.07e6, "rope.yield_curvature": 20.0},
 }
-JUDGED_ROPE = "rope_121"
+JUDGED_ROPE = "rope_default"
 WHOLE_RUN_RTF = 10.0  # a whole Binary+ run, simulated s per CPU s, on the judged rope
 WHOLE_RUN_CHANNELS = ("straight", "curved")
 RATIO_GOAL = 1.10  # twin CPU / bare mj_step CPU for the same steps, press, slide and transit
@@ -284,16 +284,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if not quick:
         runs = figures["whole_runs"]
         judged = min(r["rtf"] for r in runs[JUDGED_ROPE].values())
-        default = min(r["rtf"] for r in runs["rope_default"].values())
+        coarse = min(r["rtf"] for r in runs["rope_41"].values())
         figures["goals"]["twin_vs_bare_ratio"]["rope"] = JUDGED_ROPE
         figures["goals"]["twin_vs_bare_ratio"]["got"] = (
             figures["twin_vs_bare"][JUDGED_ROPE]["worst_ratio"])
-        figures["goals"]["twin_vs_bare_ratio"]["rope_default"] = (
-            figures["twin_vs_bare"]["rope_default"]["worst_ratio"])
+        figures["goals"]["twin_vs_bare_ratio"]["rope_41"] = (
+            figures["twin_vs_bare"]["rope_41"]["worst_ratio"])
         figures["goals"]["whole_run_rtf"] = {
-            "goal": max(WHOLE_RUN_RTF, default), "got": judged, "rope": JUDGED_ROPE,
-            "rope_default": default, "note": "the worse of straight and curved; the goal is "
-            f"{WHOLE_RUN_RTF:g} and not below the default rope's figure of the same run"}
+            "goal": max(WHOLE_RUN_RTF, coarse), "got": judged, "rope": JUDGED_ROPE,
+            "rope_41": coarse, "note": "the worse of straight and curved; the goal is "
+            f"{WHOLE_RUN_RTF:g} and not below the 41-vertex rope's figure of the same run"}
     figures["note"] = ("rtf: simulated s per CPU s of this process (one core); rtf_wall: per "
                        "wall s; MuJoCo " + _mujoco_version() + ", dt " + _timestep())
     return figures
