@@ -7,19 +7,19 @@ twin_params:
     value: 0.065
     fitted_to: 'weighed: 65 g over 67.31 cm (96.57 g/m over the twin''s 67.31 cm)'
   rope.radius:
-    value: 0.0065
-    fitted_to: 'press-in force 4.59 N (10 cm piece, 12.7 mm groove): interference 0.150 mm over the twin''s
+    value: 0.0064999
+    fitted_to: 'press-in force 5.08 N (10 cm piece, 12.7 mm groove): interference 0.150 mm over the twin''s
       6.350 mm half-groove'
-    residual: -0.0008
+    residual: -0.0009
     residual_unit: N
   rope.young:
-    value: 1001000.0
-    fitted_to: droop 1.2 cm at 10 cm, 5.05 cm at 15 cm, 11.95 cm at 20 cm (rms of the drops; EI 0.0014
+    value: 849200.0
+    fitted_to: droop 1.12 cm at 10 cm, 5.04 cm at 15 cm, 12.09 cm at 20 cm (rms of the drops; EI 0.00119
       N m^2)
-    residual: 0.0063
+    residual: 0.0017
     residual_unit: cm
   rope.yield_curvature:
-    value: 0.0
-    fitted_to: 0 deg kept of 106 deg round a 12.7 mm pin
-    residual: 0.001
+    value: 19.994
+    fitted_to: 80.3 deg kept of 106 deg round a 12.7 mm pin
+    residual: 0.0
     residual_unit: deg

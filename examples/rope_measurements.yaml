@@ -8,15 +8,15 @@ rope:                      # a length of it on the ruler and the kitchen scale (
   length_cm: 67.31
   mass_g: 65
 droop:                     # clamped level, this much overhanging; the tip's drop below the clamp
-  - {overhang_cm: 10, drop_cm: 1.2}
-  - {overhang_cm: 15, drop_cm: 5.05}
-  - {overhang_cm: 20, drop_cm: 11.95}
+  - {overhang_cm: 10, drop_cm: 1.12}
+  - {overhang_cm: 15, drop_cm: 5.04}
+  - {overhang_cm: 20, drop_cm: 12.09}
 pin_bend:                  # bent round a pin, held, released on a smooth table
   pin_diameter_mm: 12.7
   bend_deg: 106            # the trapezoid's corner
   hold_s: 5
-  residual_deg: 0          # the bend left once it stopped moving (0: springs back straight)
+  residual_deg: 80.3       # the bend left once it stopped moving (0: springs back straight)
 press_in:                  # a straight piece pressed evenly into a printed groove on the scale
   groove_width_mm: 12.7
   piece_length_cm: 10
-  force_n: 4.59            # the steady reading while it slides in, before it bottoms
+  force_n: 5.08            # the steady reading while it slides in, before it bottoms
