@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pydantic import BaseModel, ConfigDict, Field
 
 from bt_gasket.backends import base
+from bt_gasket.planning import speeds
 from bt_gasket.skill import MotionSkill
 
 
@@ -15,7 +16,8 @@ class Home(MotionSkill):
 
     class Params(BaseModel):
         model_config = ConfigDict(extra="forbid")
-        speed: float = Field(0.25, gt=0, le=1.0, description="m/s")
+        speed: float = Field(speeds.HOME, gt=0, le=1.0, description="m/s on the twin, rad/s "
+                             "of joint speed on the UR5")
 
     params: Params
 

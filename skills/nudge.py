@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Motion, MoveTo, Pose, Release
 from bt_gasket.geometry.channels import GasketSpec
-from bt_gasket.planning import ChannelPath, gasket_path
+from bt_gasket.planning import ChannelPath, gasket_path, speeds
 from bt_gasket.skill import MotionSkill
 
 
@@ -85,7 +85,7 @@ class Nudge(MotionSkill):
             raise NudgeRefused("the gasket lies where the jaws would come down to push it")
         self.feedback_message = f"nudge {1000 * offset:+.1f} mm off-centre gasket"
         yield Release(width=0.0)
-        yield MoveTo(Pose(float(a[0]), float(a[1]), z + 0.025, yaw))
+        yield MoveTo(Pose(float(a[0]), float(a[1]), z + 0.025, yaw), speeds.TRAVEL)
         yield MoveTo(Pose(float(a[0]), float(a[1]), z, yaw), p.speed)
         yield MoveTo(Pose(float(b[0]), float(b[1]), z, yaw), p.speed)
-        yield MoveTo(Pose(float(b[0]), float(b[1]), z + 0.025, yaw), p.speed * 3)
+        yield MoveTo(Pose(float(b[0]), float(b[1]), z + 0.025, yaw), speeds.NEAR)

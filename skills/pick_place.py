@@ -10,6 +10,7 @@ geometry of both is bt_gasket.planning.grasp.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
 from bt_gasket.blackboard import FailureCode
 from bt_gasket.geometry.channels import GasketSpec, channel_def
 from bt_gasket.geometry.paths import covered
+from bt_gasket.planning import speeds
 from bt_gasket.planning.channel_path import (
     ChannelPath,
     gasket_flipped,
@@ -32,7 +34,7 @@ from bt_gasket.planning.channel_path import (
 )
 from bt_gasket.planning.grasp import (
     Gripper,
-    clear_pick,
+    find_pick,
     jaw_clearance,
     pick_height,
     pick_place_yaws,
@@ -49,20 +51,25 @@ class PickPlaceParams(BaseModel):
     segment: int | None = Field(None, ge=0, description="closed channels: the side")
     end_margin: float = Field(0.03, ge=0, description="m: picks stay this far from the "
                               "gasket's ends (the place point moves with them)")
-    jaw_opening: float = Field(0.048, gt=0, description="m: open jaw gap (twin: 48 mm)")
+    jaw_opening: float = Field(0.048, gt=0, le=0.085, description="m: open jaw gap (twin: "
+                               "48 mm); set, the jaws open only this far to pick")
     pad_thickness: float = Field(0.008, ge=0, description="m: each jaw pad, across the rope")
     wall_margin: float = Field(0.004, ge=0, description="m: extra room kept from the wall")
     pad_length: float = Field(0.024, gt=0, description="m: each jaw pad, along the rope")
     max_pick_shift: float = Field(0.08, ge=0, description="m: how far along the gasket a pick "
                                   "may move to clear the wall")
+    yaw_offsets: list[float] = Field([0.0], min_length=1, description="deg: jaw yaws from "
+                                     "across the rope tried at each pick point, in order "
+                                     "(a way out of a wall: pads turned to lie along it)")
     grasp_z: float = Field(0.003, description="m: TCP height picking a rope on the table "
                            "(tips 3.5 mm below the axis of a 13 mm rope)")
     mouth_grasp_dz: float = Field(0.0015, description="m: TCP above the rim picking a rope "
                                   "resting in the mouth (open jaws must not touch the rim)")
     place_dz: float = Field(0.001, description="m: TCP above the rim when releasing")
     approach: float = Field(0.03, gt=0, description="m: approach and lift height (authors: 3 cm)")
-    speed: float = Field(0.1, gt=0, description="m/s: moves (authors' default)")
-    slow_speed: float = Field(0.03, gt=0, description="m/s: the last centimetres down")
+    speed: float = Field(speeds.TRAVEL, gt=0, description="m/s: moves (a person-free UR5 "
+                         "cell; the authors' 0.1 is a conservative default)")
+    slow_speed: float = Field(speeds.NEAR, gt=0, description="m/s: the last centimetres down")
     skip_if_aligned: bool = Field(False, description="succeed without moving when the gasket "
                                   "already lies in the channel at the target")
     aligned_tolerance: float = Field(0.006, gt=0, description="m: what counts as in the channel")
@@ -146,16 +153,21 @@ class PickPlace(MotionSkill):
             g_safe = min(max(g_safe, margin), 1.0 - margin)
         rim = channel_est.rim_height
         gripper = self.gripper()
-        g_pick, offset, note = clear_pick(gasket, channel, spec, g_safe, flipped, margin, rim,
-                                          gripper)
+        choice = find_pick(gasket, channel, spec, g_safe, flipped, margin, rim, gripper)
+        g_pick, note = choice.s, choice.note
         u = channel.u(c, seg) + (g_pick - g) * g_len / c_len
         phys = 1.0 - g_pick if flipped else g_pick
         rope_xy = gasket.point(phys)
         t_gasket = gasket.tangent(phys) * (-1.0 if flipped else 1.0)
-        across = np.array([-t_gasket[1], t_gasket[0]])
-        pick_xy = rope_xy + offset * across
+        # the closing axis, turned by the pick's yaw offset (the side of the offset follows
+        # the physical tangent, as find_pick measured it)
+        t_phys = gasket.tangent(phys)
+        cy, sy = math.cos(choice.yaw_offset), math.sin(choice.yaw_offset)
+        along = np.array([cy * t_phys[0] - sy * t_phys[1], sy * t_phys[0] + cy * t_phys[1]])
+        pick_xy = rope_xy + choice.offset * np.array([-along[1], along[0]])
         pick_z, where = pick_height(channel.distance(rope_xy), spec, rim, gripper)
         yaw_pick, yaw_place = pick_place_yaws(t_gasket, channel.tangent(u))
+        yaw_pick, yaw_place = yaw_pick + choice.yaw_offset, yaw_place + choice.yaw_offset
         place_xy = channel.point(u)
         return Target(
             pick=Pose(float(pick_xy[0]), float(pick_xy[1]), pick_z, yaw_pick),
@@ -169,7 +181,8 @@ class PickPlace(MotionSkill):
         return Gripper(jaw_opening=p.jaw_opening, pad_thickness=p.pad_thickness,
                        pad_length=p.pad_length, wall_margin=p.wall_margin,
                        max_pick_shift=p.max_pick_shift, grasp_z=p.grasp_z,
-                       mouth_grasp_dz=p.mouth_grasp_dz, rope_radius=self.rope_radius)
+                       mouth_grasp_dz=p.mouth_grasp_dz, rope_radius=self.rope_radius,
+                       yaw_offsets=tuple(math.radians(y) for y in p.yaw_offsets))
 
     def jaw_clearance(self, channel: ChannelPath, body_half: float, centre: np.ndarray,
                       across: np.ndarray, along: np.ndarray) -> float:
@@ -199,7 +212,7 @@ class PickPlace(MotionSkill):
                 return
         lift, travel = self.carry_height(t)
         self._stage = "approach"
-        yield Release()
+        yield self.open_jaws()
         yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed)
         yield MoveTo(t.pick, p.slow_speed)
         self._stage = "grasp"
@@ -215,6 +228,11 @@ class PickPlace(MotionSkill):
                                                  channel_u=t.channel_u))
         yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
         self._stage = "done"
+
+    def open_jaws(self) -> Release:
+        """Open to the pick opening: the backend's own unless jaw_opening was set."""
+        p = self.params
+        return Release(width=p.jaw_opening if "jaw_opening" in p.model_fields_set else None)
 
     def update(self) -> Status:
         status = super().update()

@@ -1,8 +1,9 @@
 """Press: push the gasket into the channel at s until the tool feels the force threshold.
 
 The paper's press (40 N; the authors' code used 50 N): closed jaws across the groove, lowered
-at 1 cm/s from 2.5 cm above the rim until the force threshold. The height at which the
-threshold was reached is kept on /last_press, for check_seated's depth test.
+at 1 cm/s until the force threshold; they come down fast (5 cm/s) from 2.5 cm above the rim
+to the highest height a rope can lie at (rim + 14 mm) and slowly only from there. The height
+at which the threshold was reached is kept on /last_press, for check_seated's depth test.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
 from bt_gasket.blackboard import FailureCode
-from bt_gasket.planning import ChannelPath
+from bt_gasket.planning import ChannelPath, speeds
 from bt_gasket.skill import Motions, MotionSkill
 
 
@@ -31,7 +32,12 @@ class Press(MotionSkill):
         segment: int | None = Field(None, ge=0, description="closed channels: the side")
         offset: float = Field(0.0, description="m along the channel from s (a press beside it)")
         approach: float = Field(0.025, gt=0, description="m above the rim to start from")
-        speed: float = Field(0.01, gt=0, le=0.05, description="m/s descent (authors: 1 cm/s)")
+        speed: float = Field(speeds.PRESS_CONTACT, gt=0, le=0.05, description="m/s descent "
+                             "near the contact (authors: 1 cm/s all the way)")
+        slow_above: float | None = Field(speeds.PRESS_SLOW_ABOVE, gt=0, description="m above "
+                                         "the rim: come down fast to here (no rope lies "
+                                         "higher), then at speed; unset: at speed from the "
+                                         "approach height")
         below_rim: float = Field(0.0015, ge=0, description="m: the tips go at most this far "
                                  "below the rim (the closed pads stay above it), so an empty "
                                  "groove ends the press without hitting the rim")
@@ -97,8 +103,12 @@ class Press(MotionSkill):
         self.result = bb.PressResult(channel_u=u, segment=seg, channel_s=s, rim_height=rim,
                                   reached=False)
         yield Release(width=p.jaw_width)
-        yield MoveTo(above)
-        info = yield PressUntil(force_n=p.force_n, max_travel=p.approach + p.below_rim,
+        yield MoveTo(above, speeds.TRAVEL)
+        start = p.approach
+        if p.slow_above is not None and p.slow_above < p.approach:
+            start = p.slow_above
+            yield MoveTo(above.moved(dz=start - p.approach), speeds.NEAR)
+        info = yield PressUntil(force_n=p.force_n, max_travel=start + p.below_rim,
                                 speed=p.speed)
         self.result = self.result.model_copy(update={
             "contact_z": info.get("contact_z"), "peak_force": info.get("peak_force"),
@@ -106,7 +116,7 @@ class Press(MotionSkill):
         self.write(bb.LAST_PRESS, self.result)
         if p.open_before_lift is not None:
             yield Release(width=p.open_before_lift)
-        yield MoveTo(above)
+        yield MoveTo(above, speeds.TRAVEL)
 
     def fail(self, reason: str,
              code: FailureCode = FailureCode.UNSPECIFIED) -> Status:

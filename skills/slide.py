@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends import base
 from bt_gasket.blackboard import FailureCode
-from bt_gasket.planning import ChannelPath
+from bt_gasket.planning import ChannelPath, speeds
 from bt_gasket.skill import Motions, MotionSkill
 
 
@@ -68,12 +68,13 @@ class Slide(MotionSkill):
         rim = channel_est.rim_height
         self.feedback_message = f"slide {a:.2f} -> {b:.2f}"
         yield base.Release(width=p.jaw_width)
-        yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw))
+        yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw),
+                            speeds.TRAVEL)
         self.slide_info = yield base.Slide.along(path, down_force_n=p.down_force_n,
                                                  speed=p.speed)
         end = path[-1]
         yield base.MoveTo(base.Pose(float(end[0]), float(end[1]), rim + p.approach,
-                                    self.require_backend().tcp_pose().yaw))
+                                    self.require_backend().tcp_pose().yaw), speeds.TRAVEL)
 
     def on_done(self) -> Status:
         info = self.slide_info

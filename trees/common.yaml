@@ -37,6 +37,47 @@ subtrees:
                     name: keep the last estimate
                     child: {perceive: {name: perceive again, what: gasket}}
 
+  wall_escape:
+    doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the
+      jaws turned to lie along the wall, a narrower opening, the rope rolled off the wall
+      with the closed jaws, the rope picked further along and re-laid; each then picks again
+    tree:
+      sequence:
+        name: off the wall
+        children:
+          - failure_is: {code: wall_blocked}
+          - selector:
+              name: ways out of the wall
+              children:
+                - pick_place: {name: pick at another yaw, yaw_offsets: [0, 30, -30, 55, -55]}
+                - pick_place: {name: pick narrower, jaw_opening: 0.03,
+                               yaw_offsets: [0, 30, -30, 55, -55]}
+                - sequence:
+                    name: roll it off the wall
+                    children:
+                      - roll_off_wall: {}
+                      - look: {}
+                      - pick_place: {name: pick after rolling, yaw_offsets: [0, 30, -30]}
+                - sequence:
+                    name: re-lay it
+                    children:
+                      - relay: {}
+                      - look: {}
+                      - pick_place: {name: pick after re-laying, yaw_offsets: [0, 30, -30]}
+
+  pick:
+    doc: pick the gasket at s and lay it at s (re-grasp on a miss); a pick the wall blocks
+      takes a way out of the wall
+    tree:
+      selector:
+        name: pick
+        children:
+          - retry:
+              name: re-grasp
+              num_failures: 3
+              child: {pick_place: {skip_if_aligned: true}}
+          - wall_escape: {}
+
   press_and_verify:
     doc: press the current point, look again, and check it by press depth and by vision
     tree:
@@ -58,7 +99,12 @@ subtrees:
               children:
                 - failure_is: {code: [misaligned, no_gasket, press_failed]}
                 - look: {}
-                - retry: {name: re-grasp, num_failures: 2, child: {pick_place: {skip_if_aligned: true}}}
+                - selector:
+                    name: re-pick
+                    children:
+                      - retry: {name: re-grasp, num_failures: 2,
+                                child: {pick_place: {skip_if_aligned: true}}}
+                      - wall_escape: {}
           - sequence:
               name: off a lip
               children:
@@ -75,7 +121,11 @@ subtrees:
                     name: re-place
                     children:
                       - look: {}
-                      - retry: {name: re-grasp, num_failures: 2, child: {pick_place: {}}}
+                      - selector:
+                          name: re-pick
+                          children:
+                            - retry: {name: re-grasp, num_failures: 2, child: {pick_place: {}}}
+                            - wall_escape: {}
 
   seat_point:
     doc: press and verify, with bounded local recovery between tries
@@ -94,10 +144,7 @@ subtrees:
         name: place point
         children:
           - look: {}
-          - retry:
-              name: re-grasp
-              num_failures: 3
-              child: {pick_place: {skip_if_aligned: true}}
+          - pick: {}
           - seat_point: {}
 
   lay_point:
@@ -108,10 +155,7 @@ subtrees:
         name: lay point
         children:
           - look: {}
-          - retry:
-              name: re-grasp
-              num_failures: 3
-              child: {pick_place: {skip_if_aligned: true}}
+          - pick: {}
 
   shift_point:
     doc: as place_point, but shift the gasket low across (near finished corners)

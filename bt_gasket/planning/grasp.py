@@ -42,6 +42,23 @@ class Gripper:
     grasp_z: float = 0.003  # TCP height picking a rope on the table
     mouth_grasp_dz: float = 0.0015  # TCP above the rim picking a rope resting in the mouth
     rope_radius: float = GasketSpec().diameter / 2
+    # jaw yaws tried, rad from across the rope, in order: a rope meeting the wall at an angle
+    # is often clear when the pads turn to lie along the wall
+    yaw_offsets: tuple[float, ...] = (0.0,)
+
+
+MAX_YAW_OFFSET = math.radians(60)  # past this the rope, seen along the closing axis, is too wide
+
+
+@dataclass(frozen=True)
+class PickChoice:
+    """A pick the open jaws can reach: gasket fraction, tool offset along the closing axis,
+    the jaws' yaw from across the rope (rad) and a note for the feedback line."""
+
+    s: float
+    offset: float
+    yaw_offset: float
+    note: str
 
 
 def pick_height(lateral: float, spec: ChannelDef, rim: float,
@@ -78,16 +95,23 @@ def jaw_clearance(channel: Polyline, body_half: float, centre: np.ndarray, acros
 
 def clear_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, flipped: bool,
                margin: float, rim: float, gripper: Gripper) -> tuple[float, float, str]:
-    """(gasket fraction, tool offset across the rope, note) of a pick the jaws can reach.
+    """(gasket fraction, tool offset across the rope, note) of a pick the jaws can reach
+    (`find_pick`, for callers that keep the jaws across the rope)."""
+    pick = find_pick(gasket, channel, spec, g, flipped, margin, rim, gripper)
+    return pick.s, pick.offset, pick.note
 
-    The nearest fraction to g, and the smallest offset, whose open pads clear the channel
-    body; a rope on the channel (or in the mouth) is picked from above the rim, so any point
-    there is clear. `flipped`: the perceived gasket runs against the plan's fractions.
-    Raises PickBlocked when no pick within max_pick_shift is clear.
+
+def find_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, flipped: bool,
+              margin: float, rim: float, gripper: Gripper) -> PickChoice:
+    """The pick nearest to gasket fraction g whose open pads clear the channel body.
+
+    Nearest first along the gasket, then by the gripper's yaw offsets in order, then by the
+    smallest offset along the closing axis; a rope on the channel (or in the mouth) is picked
+    from above the rim, so any point there is clear. `flipped`: the perceived gasket runs
+    against the plan's fractions. Raises PickBlocked when no pick within max_pick_shift is
+    clear.
     """
     body_half = spec.body_width / 2
-    max_off = max(gripper.jaw_opening / 2 - gripper.rope_radius - ROPE_CLEARANCE, 0.0)
-    offsets = sorted(np.linspace(-max_off, max_off, PICK_OFFSETS), key=abs)
     step = PICK_SHIFT_STEP
     shifts = [0.0] + [k * sgn * step for k in range(1, int(gripper.max_pick_shift / step) + 1)
                       for sgn in (1.0, -1.0)]
@@ -98,19 +122,49 @@ def clear_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, 
         phys = 1.0 - s if flipped else s
         xy = gasket.point(phys)
         if pick_height(channel.distance(xy), spec, rim, gripper)[0] >= rim:
-            return s, 0.0, ("" if shift == 0 else f", {1000 * abs(shift):.0f} mm along")
-        along = gasket.tangent(phys)
-        across = np.array([-along[1], along[0]])
-        for off in offsets:
-            centre = xy + off * across
-            if jaw_clearance(channel, body_half, centre, across, along,
-                             gripper) >= gripper.wall_margin:
-                note = "" if shift == 0 and off == 0 else (
-                    f", {1000 * abs(shift):.0f} mm along and {1000 * off:+.0f} mm across"
-                    " to clear the wall")
-                return s, float(off), note
+            return PickChoice(s, 0.0, 0.0,
+                              "" if shift == 0 else f", {1000 * abs(shift):.0f} mm along")
+        tangent = gasket.tangent(phys)
+        for yaw in gripper.yaw_offsets:
+            if abs(yaw) > MAX_YAW_OFFSET:
+                continue
+            c, si = math.cos(yaw), math.sin(yaw)
+            along = np.array([c * tangent[0] - si * tangent[1], si * tangent[0] + c * tangent[1]])
+            across = np.array([-along[1], along[0]])
+            # the rope's width along the closing axis grows as the jaws turn from across it
+            max_off = max(gripper.jaw_opening / 2 - gripper.rope_radius / c - ROPE_CLEARANCE,
+                          0.0)
+            offsets = sorted(np.linspace(-max_off, max_off, PICK_OFFSETS), key=abs)
+            for off in offsets:
+                centre = xy + off * across
+                if jaw_clearance(channel, body_half, centre, across, along,
+                                 gripper) >= gripper.wall_margin:
+                    turned = f", jaws turned {math.degrees(yaw):+.0f} deg" if yaw else ""
+                    note = "" if shift == 0 and off == 0 and not yaw else (
+                        f", {1000 * abs(shift):.0f} mm along and {1000 * off:+.0f} mm across"
+                        f"{turned} to clear the wall")
+                    return PickChoice(s, float(off), float(yaw), note)
     raise PickBlocked(f"no pick within {1000 * gripper.max_pick_shift:.0f} mm of s={g:.3f} "
                       "where the open jaws clear the channel wall")
+
+
+def away_from_wall(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float,
+                   flipped: bool) -> tuple[np.ndarray, np.ndarray, float]:
+    """(rope point, unit vector from the channel out through it, gap to the body in m).
+
+    The way a rope lying against the wall at gasket fraction g must move to leave room for
+    a pad between it and the wall; the gap is from the rope's surface to the body's side.
+    """
+    phys = 1.0 - g if flipped else g
+    xy = np.asarray(gasket.point(phys), dtype=float)
+    u, _ = channel.nearest(xy)
+    out = xy - np.asarray(channel.point(u), dtype=float)
+    dist = float(np.linalg.norm(out))
+    if dist < 1e-9:  # on the centreline: out along the channel's normal
+        t = channel.tangent(u)
+        out, dist = np.array([-t[1], t[0]]), 0.0
+    gap = dist - spec.body_width / 2 - GasketSpec().diameter / 2
+    return xy, out / max(float(np.linalg.norm(out)), 1e-9), gap
 
 
 def pick_place_yaws(gasket_tangent: np.ndarray,

@@ -1,0 +1,76 @@
+"""Relay: pick the gasket further along, where the jaws clear the wall, and lay it back down on
+the table farther from the channel.
+
+A way out of a wall-blocked pick (/last_failure code wall_blocked): the rope is picked at the
+nearest point the open jaws can reach (up to max_pick_shift along it, farther than a pick-place
+looks) and laid down on the table `away` metres farther from the channel, so it drags the
+blocked stretch off the wall with it. Nothing is placed in the channel: the step's own
+pick-place follows, on a fresh look.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import ClassVar
+
+from pydantic import Field
+
+from bt_gasket import blackboard as bb
+from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
+from bt_gasket.geometry.channels import channel_def
+from bt_gasket.planning.channel_path import ChannelPath, gasket_flipped, gasket_path
+from bt_gasket.planning.grasp import away_from_wall
+
+from . import pick_place
+
+
+class RelayParams(pick_place.PickPlaceParams):
+    max_pick_shift: float = Field(0.16, ge=0, description="m: how far along the gasket the "
+                                  "pick may move to clear the wall")
+    yaw_offsets: list[float] = Field([0.0, 30.0, -30.0], min_length=1, description="deg: "
+                                     "jaw yaws from across the rope tried at each pick point")
+    away: float = Field(0.04, gt=0, le=0.1, description="m: lay the picked point down this "
+                        "much farther from the channel")
+
+
+class Relay(pick_place.PickPlace):
+    """Pick the gasket at the nearest clear point beyond s and lay it down farther from the
+    wall (a way out of a wall-blocked pick)."""
+
+    Params = RelayParams
+    params: RelayParams
+    WRITES: ClassVar[dict[str, str]] = {}
+
+    def compute_target(self) -> pick_place.Target:
+        t = super().compute_target()
+        channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
+        channel = ChannelPath.of(channel_est)
+        gasket = gasket_path(gasket_est)
+        plan = self.read(bb.PLAN)
+        flipped = plan is not None and gasket_flipped(plan, channel, gasket)
+        xy, away, _ = away_from_wall(gasket, channel, channel_def(channel_est.kind),
+                                     t.gasket_s, flipped)
+        down = xy + self.params.away * away
+        place = Pose(float(down[0]), float(down[1]), t.pick.z + self.params.place_dz,
+                     t.pick.yaw)
+        return pick_place.Target(pick=t.pick, place=place, gasket_s=t.gasket_s,
+                                 channel_u=t.channel_u, note=f"re-lay {t.note}")
+
+    def motions(self) -> Iterator[Motion]:
+        p = self.params
+        t = self.target = self.compute_target()
+        lift = t.pick.z + p.approach
+        self._stage = "approach"
+        yield self.open_jaws()
+        yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed)
+        yield MoveTo(t.pick, p.slow_speed)
+        self._stage = "grasp"
+        yield Grasp()
+        self._stage = "carry"
+        yield MoveTo(t.pick.moved(dz=0.01), p.slow_speed)
+        yield MoveTo(t.place.moved(dz=0.01), p.slow_speed)
+        yield MoveTo(t.place, p.slow_speed)
+        self._stage = "release"
+        yield Release()
+        yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
+        self._stage = "done"
