@@ -23,7 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
 
 from bt_gasket.errors import BtGasketError, ConfigError
 from bt_gasket.evaluation.truth import BINS, Share, bin_label
@@ -94,10 +101,44 @@ class TrialRecord(BaseModel):
     finished_at: str = ""
     host: str = ""
     code_version: str = ""
+    # how the trial ended, in a word (see `end_reason`); filled from status and reason
+    end_reason: str | None = None
+
+    @model_validator(mode="after")
+    def _fill_end_reason(self) -> TrialRecord:
+        if self.end_reason is None:
+            self.end_reason = end_reason(self.status, self.reason)
+        return self
 
     @property
     def completed(self) -> bool:
         return self.status == "SUCCESS"
+
+
+# A FAILURE's reason starts with the skill that gave it ("skill: why", the executive's
+# RunResult.reason): these skills end a tree that has no step left it can do.
+_GAVE_UP = ("replan", "next_step", "plan_done")
+
+
+def end_reason(status: str, reason: str | None) -> str:
+    """How a trial ended: `assembled` (the tree's final check passed), `not_assembled` (the
+    plan ran to its end and the final check failed), `gave_up` (no step left the recoveries
+    could do: the tree ended at once with the reason, instead of idling to the time limit),
+    `time_limit`, `failed` (any other FAILURE), `crash` or `interrupted`."""
+    why = (reason or "").lower()
+    if status == "SUCCESS":
+        return "assembled"
+    if status == "TIMEOUT":
+        return "time_limit"
+    if status == "CRASH":
+        return "crash"
+    if status == "INTERRUPTED":
+        return "interrupted"
+    if why.startswith("check_assembled"):
+        return "not_assembled"
+    if why.startswith(_GAVE_UP) or "replans_exhausted" in why:
+        return "gave_up"
+    return "failed"
 
 
 class ResultsFile:
