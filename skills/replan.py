@@ -7,7 +7,9 @@ placements of its side (they pull the gasket closer to it), any other step is dr
 reinforcing presses and slides come back to that point), and a step that fails again after
 being deferred is dropped, so one stubborn point cannot use up the trial. Re-plans that
 re-place and defer are bounded (max_replans); past that budget a failing step is simply
-dropped, so the plan always runs to its end. The reason is always on /last_failure.
+dropped, and once give_up_after steps have been dropped so (no step is left that the
+recoveries can do) the re-plan fails at once with the reason, so a hopeless tail ends the
+run instead of idling to the time limit. The reason is always on /last_failure.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ class Replan(Skill):
         span: float = Field(0.02, ge=0, description="m: ... or from the channel this far "
                             "before or after it")
         max_redo: int = Field(4, ge=0, description="points re-placed per re-plan at most")
+        give_up_after: int | None = Field(6, ge=0, description="steps dropped past the "
+                                          "budget before the run ends with the reason; "
+                                          "unset: drop to the plan's end")
 
     params: Params
 
@@ -47,6 +52,7 @@ class Replan(Skill):
     def __init__(self, *args: object, **kwargs: object) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.replans = 0
+        self.dropped = 0  # steps dropped past the budget
         self._failed_before: set[str] = set()
 
     def update(self) -> Status:
@@ -61,7 +67,14 @@ class Replan(Skill):
             if step is None:
                 return self.fail(f"gave up after {self.replans} re-plans; last: {why}",
                                  code=FailureCode.REPLANS_EXHAUSTED)
+            limit = self.params.give_up_after
+            if limit is not None and self.dropped >= limit:
+                return self.fail(f"gave up: {self.dropped} steps dropped after "
+                                 f"{self.replans} re-plans, {len(plan.steps) - plan.cursor} "
+                                 f"left that the recoveries could not do; last: {why}",
+                                 code=FailureCode.REPLANS_EXHAUSTED)
             # the budget is spent: no more re-placements, only move past the failing step
+            self.dropped += 1
             self.write(bb.PLAN, replan(plan, [], drop_current=True))
             self.feedback_message = (f"re-plan budget ({self.params.max_replans}) spent: "
                                      f"drop the failing step (after {why})")

@@ -30,7 +30,7 @@ class Slide(MotionSkill):
         from_s: float | None = Field(None, ge=0, le=1, description="unset: the plan step's")
         to_s: float | None = Field(None, ge=0, le=1, description="unset: the plan step's")
         segment: int | None = Field(None, ge=0, description="closed channels: the side")
-        speed: float = Field(0.05, gt=0, le=0.2, description="m/s along the channel")
+        speed: float = Field(speeds.SLIDE, gt=0, le=0.2, description="m/s along the channel")
         approach: float = Field(0.025, gt=0, description="m above the rim before and after")
         max_force_std: float | None = Field(None, gt=0, description="N: fail when the force "
                                             "varied more than this (a snag); unset: never")

@@ -62,7 +62,7 @@ def test_a_rope_along_the_wall_has_no_pick_at_any_yaw_and_points_away() -> None:
     with pytest.raises(PickBlocked):
         find_pick(rope, channel, SPEC, 0.5, False, 0.05, SPEC.height,
                   Gripper(yaw_offsets=YAWS, jaw_opening=0.03))
-    xy, away, gap = away_from_wall(rope, channel, SPEC, 0.5, False)
+    _xy, away, gap = away_from_wall(rope, channel, SPEC, 0.5, False)
     assert away == pytest.approx([0.0, 1.0], abs=1e-6)
     assert gap == pytest.approx(0.001, abs=2e-4)
 
