@@ -77,6 +77,10 @@ TREES = Path(__file__).resolve().parent.parent / "trees"
 TREE = """
 version: 1
 include: [common.yaml]
+defaults:  # the authors' speeds, at which this scene shows the difference (issue 16 sped up)
+  pick_place: {speed: 0.1, slow_speed: 0.03}
+  press: {slow_above: null}
+  home: {speed: 0.25}
 root:
   sequence:
     name: Binary+ middle, then the recovery below
