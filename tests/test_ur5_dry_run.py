@@ -74,7 +74,7 @@ def test_dry_run_of_binary_plus_streams_every_command_inside_the_box(
                 p = frames.to_world(row[:6])
                 assert config.box.contains(p.x, p.y, p.z), (r, p)
                 sent += 1
-    assert sent > 1000
+    assert sent > 500  # presses servo only their last 9 mm (issue 16), ~1000 in all
     commands = {r["cmd"] for r in records if r["kind"] == "rtde"}
     assert {"moveL", "moveJ", "servoL", "zeroFtSensor", "forceMode", "forceModeStop",
             "stopScript"} <= commands
