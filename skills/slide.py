@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends import base
 from bt_gasket.blackboard import FailureCode
-from bt_gasket.planning import ChannelPath
+from bt_gasket.planning import ChannelPath, speeds
 from bt_gasket.skill import Motions, MotionSkill
 
 
@@ -30,7 +30,7 @@ class Slide(MotionSkill):
         from_s: float | None = Field(None, ge=0, le=1, description="unset: the plan step's")
         to_s: float | None = Field(None, ge=0, le=1, description="unset: the plan step's")
         segment: int | None = Field(None, ge=0, description="closed channels: the side")
-        speed: float = Field(0.05, gt=0, le=0.2, description="m/s along the channel")
+        speed: float = Field(speeds.SLIDE, gt=0, le=0.2, description="m/s along the channel")
         approach: float = Field(0.025, gt=0, description="m above the rim before and after")
         max_force_std: float | None = Field(None, gt=0, description="N: fail when the force "
                                             "varied more than this (a snag); unset: never")
@@ -68,12 +68,13 @@ class Slide(MotionSkill):
         rim = channel_est.rim_height
         self.feedback_message = f"slide {a:.2f} -> {b:.2f}"
         yield base.Release(width=p.jaw_width)
-        yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw))
+        yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw),
+                            speeds.TRAVEL)
         self.slide_info = yield base.Slide.along(path, down_force_n=p.down_force_n,
                                                  speed=p.speed)
         end = path[-1]
         yield base.MoveTo(base.Pose(float(end[0]), float(end[1]), rim + p.approach,
-                                    self.require_backend().tcp_pose().yaw))
+                                    self.require_backend().tcp_pose().yaw), speeds.TRAVEL)
 
     def on_done(self) -> Status:
         info = self.slide_info
