@@ -94,7 +94,7 @@ def test_a_linear_ropes_droops_pass_the_check_on_the_twin() -> None:
     rope = TwinParams()
     droops = [Droop(overhang_cm=c, drop_cm=round(100 * elastica_drop(rope, c / 100), 2))
               for c in (10, 15, 20)]
-    assert [d.drop_cm for d in droops] == pytest.approx([0.84, 4.03, 10.42], abs=0.02)
+    assert [d.drop_cm for d in droops] == pytest.approx([0.99, 4.64, 11.44], abs=0.02)  # EI 1.19e-3
     result = calibrate(Measurements(droop=droops), rope)
     assert result.warnings == ()
     young = result.overrides()["rope.young"]
