@@ -18,7 +18,14 @@ from bt_gasket.planning.channel_path import (
     gasket_fraction_at,
     gasket_path,
 )
-from bt_gasket.planning.closed import CORNER_PRESS, CORNER_ZONE, plan_closed
+from bt_gasket.planning.closed import (
+    CORNER_PRESS,
+    CORNER_ZONE,
+    FLANK,
+    is_corner_step,
+    plan_closed,
+    plan_corners,
+)
 from bt_gasket.planning.open import plan_open
 from bt_gasket.planning.orders import (
     CLOSED_DEPTH,
@@ -37,6 +44,7 @@ __all__ = [
     "CLOSED_DEPTH",
     "CORNER_PRESS",
     "CORNER_ZONE",
+    "FLANK",
     "OPEN_DEPTH",
     "STRATEGIES",
     "ChannelPath",
@@ -48,10 +56,12 @@ __all__ = [
     "gasket_flipped",
     "gasket_fraction_at",
     "gasket_path",
+    "is_corner_step",
     "make_plan",
     "misplaced_placements",
     "open_order",
     "plan_closed",
+    "plan_corners",
     "plan_open",
     "replan",
     "unidirectional_fractions",

@@ -178,3 +178,116 @@ def _corner_presses(sides: _Sides, side: int, done: Sequence[int]) -> list[Step]
                   Press(channel_s=near(after, 0.0), segment=after)]
     steps += [Press(channel_s=0.5, segment=n) for n in dict.fromkeys((before, after)) if n in done]
     return steps
+
+
+FLANK = 0.02  # m: flank presses land this far either side of a corner (the corner study)
+
+
+def plan_corners(side_lengths: Sequence[float], depth: float = CLOSED_DEPTH,
+                 flank: float = FLANK) -> InsertionPlan:
+    """The corner-aware plan (ours): seat both flanks of every corner before the corner.
+
+    Sides come longest first, then outward round the perimeter (`_Sides.side_order`), and the
+    gasket's two ends meet at the middle of the last side. A side is laid from its middle
+    (the first side) or from a seated corner outward: first its flank `flank` metres past the
+    corner, then the finished neighbour's flank is pressed again, then the corner itself is
+    laid with the tool over it and pressed before the tool lifts (a PickPlace at s = 0 or 1:
+    the tree runs it with `place_press`). Slides stay between a side's flanks: a slide
+    through a corner, or a turn in place at one, unseats it (and stops the arm on the twin).
+    """
+    sides = _Sides(tuple(float(x) for x in side_lengths))
+    n_sides = len(sides.lengths)
+    if n_sides < 3:
+        raise ValueError(f"a closed channel needs at least 3 sides, got {n_sides}")
+    if flank <= 0:
+        raise ValueError(f"flank must be positive, got {flank}")
+    interior = sorted(s for s in binary_fractions(depth) if 0 < s < 1)
+    order = sides.side_order()
+    last = order[-1]
+    anchor = sides.u(last, 0.5) - 0.5  # the gasket's ends meet at the last side's middle
+
+    def place(side: int, s: float) -> PickPlace:
+        return PickPlace(gasket_s=round(_gasket_s_centred(sides, side, s, anchor), 6),
+                         channel_s=s, segment=side)
+
+    def flank_s(side: int, corner: float) -> float:
+        f = min(flank / sides.lengths[side], 0.25)
+        return round(f if corner == 0.0 else 1.0 - f, 6)
+
+    steps: list[Step] = []
+    sections: list[int] = []
+    done: set[int] = set()
+    for side in order:
+        sections.append(len(steps))
+        before, after = _neighbours(side, n_sides)
+        seated = [c for c, nb in ((0.0, before), (1.0, after)) if nb in done]
+        for corner in seated:
+            nb = before if corner == 0.0 else after
+            steps += [place(side, flank_s(side, corner)),
+                      Press(channel_s=flank_s(nb, 1.0 - corner), segment=nb),
+                      place(side, corner)]
+        length = sides.lengths[side]
+        # a point this near a flank laid here is left to the slide (the legs keep their middle)
+        pts = [s for s in interior
+               if all(abs(s - flank_s(side, c)) * length >= 2 * flank for c in seated)]
+        if side == last:
+            pts = [s for s in pts if s != 0.5]
+            steps += [place(side, s) for s in pts]
+            steps += [PickPlace(gasket_s=1.0, channel_s=0.5, segment=side),
+                      PickPlace(gasket_s=0.0, channel_s=0.5, segment=side)]
+        else:
+            # outward from the seated corner (or from the middle on the first side)
+            pts = (sorted(pts, reverse=seated == [1.0]) if seated
+                   else sorted(pts, key=lambda s: (abs(s - 0.5), s)))
+            steps += [place(side, s) for s in pts]
+        lo, hi = flank_s(side, 0.0), flank_s(side, 1.0)
+        if not seated:
+            steps += [SlideStep(from_s=0.5, to_s=hi, segment=side),
+                      SlideStep(from_s=0.5, to_s=lo, segment=side)]
+        elif len(seated) == 2:
+            steps += [SlideStep(from_s=lo, to_s=0.5, segment=side),
+                      SlideStep(from_s=hi, to_s=0.5, segment=side)]
+        else:
+            a, b = (lo, hi) if seated == [0.0] else (hi, lo)
+            steps.append(SlideStep(from_s=a, to_s=b, segment=side))
+        done.add(side)
+    # the last side closes the loop: its far corner meets the first side's (done) too, so
+    # both corners of the last side were laid above; nothing is left open
+    return InsertionPlan(strategy="corners", steps=steps, sections=sections)
+
+
+def is_corner_step(step: object) -> bool:
+    """Whether a plan step lies on a corner of a closed channel (s = 0 or 1 of a side)."""
+    s = getattr(step, "channel_s", None)
+    return getattr(step, "segment", None) is not None and s in (0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class CornerPart:
+    """One of the three points that make a corner seated: a flank, or the corner itself."""
+
+    name: str  # "corner", "flank before", "flank after"
+    segment: int
+    channel_s: float
+
+
+def corner_parts(side_lengths: Sequence[float], segment: int, corner_s: float,
+                 flank: float = FLANK) -> list[CornerPart]:
+    """The flank before the corner, the flank after it, then the corner (perimeter order).
+
+    The corner is where side `segment` starts (corner_s 0) or ends (corner_s 1).
+    """
+    n = len(side_lengths)
+    if corner_s not in (0.0, 1.0):
+        raise ValueError(f"a corner lies at s = 0 or 1 of a side, got {corner_s}")
+    if not 0 <= segment < n:
+        raise ValueError(f"segment {segment} does not exist; the channel has {n} sides")
+    before, after = (((segment - 1) % n, segment) if corner_s == 0.0
+                     else (segment, (segment + 1) % n))
+
+    def frac(side: int) -> float:
+        return min(flank / side_lengths[side], 0.25)
+
+    return [CornerPart("flank before", before, round(1.0 - frac(before), 6)),
+            CornerPart("flank after", after, round(frac(after), 6)),
+            CornerPart("corner", after, 0.0)]

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Literal
 
-Strategy = Literal["unidirectional", "binary", "binary_plus", "zipper"]
-# the paper's three; "zipper" (ours, closed channels, planning/zipper.py) also needs the gasket
+Strategy = Literal["unidirectional", "binary", "binary_plus", "zipper", "corners"]
+# the paper's three; "zipper" (ours, closed channels, planning/zipper.py) also needs the gasket;
+# "corners" (ours, closed channels, planning/closed.py) seats each corner's flanks first
 STRATEGIES: tuple[Strategy, ...] = ("unidirectional", "binary", "binary_plus")
 OPEN_DEPTH = 1 / 8  # the paper's termination limit for the straight and curved channels
 CLOSED_DEPTH = 1 / 4  # ... and for each side of the trapezoid

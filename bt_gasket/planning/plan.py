@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from bt_gasket.blackboard import ChannelEstimate, GasketEstimate, InsertionPlan
 from bt_gasket.planning.channel_path import ChannelPath, gasket_path
-from bt_gasket.planning.closed import plan_closed
+from bt_gasket.planning.closed import plan_closed, plan_corners
 from bt_gasket.planning.open import plan_open
 from bt_gasket.planning.orders import CLOSED_DEPTH, OPEN_DEPTH, Strategy
 from bt_gasket.planning.zipper import STEP, plan_zipper
@@ -25,6 +25,11 @@ def make_plan(
             raise ValueError("the zipper plans from the perceived gasket: run perceive first")
         return plan_zipper(ChannelPath.of(channel), gasket_path(gasket),
                            step=STEP if step is None else step)
+    if strategy == "corners":
+        if not channel.closed:
+            raise ValueError("the corners plan is for closed channels; this one is open")
+        return plan_corners(ChannelPath.of(channel).side_lengths(),
+                            CLOSED_DEPTH if depth is None else depth)
     if not channel.closed:
         return plan_open(strategy, OPEN_DEPTH if depth is None else depth)
     path = ChannelPath.of(channel)
