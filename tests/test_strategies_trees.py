@@ -32,6 +32,9 @@ def test_strategy_trees_verify_and_recover(strategy: str) -> None:
                      "re-grasp", "nudge", "shift_place"):
         assert expected in got, f"{strategy}: no {expected!r} node"
     plans = [n for n in root.iterate() if type(n).__name__ == "Plan"]
+    if strategy == "binary_plus":  # a closed channel gets the corners plan (issue 13)
+        assert sorted(p.params.strategy for p in plans) == ["binary_plus", "corners"]
+        return
     assert {p.params.strategy for p in plans} == {strategy}
     assert sorted(p.params.corner_guard for p in plans) == [False, True]
 

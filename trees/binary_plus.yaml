@@ -10,7 +10,7 @@ root:
     children:
       - look_all: {}
       - selector:
-          name: plan and run for the channel
+          name: plan for the channel
           children:
             - sequence:
                 name: closed channel
