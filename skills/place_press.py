@@ -21,7 +21,7 @@ from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.blackboard import FailureCode
 
-from . import shift_place
+from . import pick_place, shift_place
 from .press import Press
 
 _PRESS = Press.Params.model_fields
@@ -35,8 +35,11 @@ class PlacePressParams(shift_place.ShiftPlaceParams):
     release_width: float = Field(0.02, gt=0, description="m: open the jaws only this far "
                                  "(a little wider than the rope), so the pads stay either "
                                  "side of it at the mouth")
-    rise: float = Field(0.016, gt=0, description="m above the rim to close the jaws from "
-                        "(clear of a 13 mm rope resting on the mouth) before pressing")
+    rise: float = Field(0.012, gt=0, description="m above the rim to close the jaws from: "
+                        "just clear of a 13 mm rope resting in the mouth, so a rope that "
+                        "springs up meets the pads at once")
+    low_carry: bool = Field(True, description="carry low, as the shift-place (a corner's "
+                            "flanks are seated); false: lift as the pick-place (a first point)")
 
 
 class PlacePress(shift_place.ShiftPlace):
@@ -70,7 +73,7 @@ class PlacePress(shift_place.ShiftPlace):
         self._stage = "press"
         self.result = bb.PressResult(channel_u=t.channel_u, segment=seg, channel_s=c,
                                      rim_height=rim, reached=False)
-        yield MoveTo(Pose(t.place.x, t.place.y, rim + p.rise, t.place.yaw), p.slow_speed)
+        yield MoveTo(Pose(t.place.x, t.place.y, rim + p.rise, t.place.yaw), p.speed)
         yield Release(width=0.0)
         info = yield PressUntil(force_n=p.force_n, max_travel=p.rise + p.below_rim,
                                 speed=p.press_speed)
@@ -86,6 +89,11 @@ class PlacePress(shift_place.ShiftPlace):
     def initialise(self) -> None:
         self.result: bb.PressResult | None = None
         super().initialise()
+
+    def carry_height(self, t: pick_place.Target) -> tuple[float, float]:
+        if self.params.low_carry:
+            return super().carry_height(t)
+        return pick_place.PickPlace.carry_height(self, t)
 
     def fail(self, reason: str, code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
         result = self.result

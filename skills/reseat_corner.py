@@ -11,9 +11,11 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from py_trees.common import Status
 from pydantic import Field
 
 from bt_gasket import blackboard as bb
+from bt_gasket.blackboard import FailureCode
 
 from .check_corner import CornerParams, parts_out, the_corner
 from .press import Press
@@ -41,9 +43,16 @@ class ReseatCorner(Press):
         base = getattr(self, "_corner_params", None) or self.params
         self._corner_params = base
         corner = base.model_copy(update={"channel_s": None, "segment": base.segment})
-        out, _ = parts_out(self, corner)
+        out, why = parts_out(self, corner)
         self.part = out[0] if out else the_corner(self, corner)[1][-1]
+        self.why = why[0] if why else "the corner check failed"
         self.params = base.model_copy(update={"channel_s": self.part.channel_s,
                                               "segment": self.part.segment})
         super().initialise()
         self.feedback_message = f"re-press the {self.part.name}"
+
+    def fail(self, reason: str, code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
+        part = getattr(self, "part", None)
+        if part is not None:  # say which part of which corner, and why it was pressed
+            reason = f"re-pressing the {part.name} ({self.why}): {reason}"
+        return super().fail(reason, code=code)

@@ -10,8 +10,14 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from bt_gasket.blackboard import InsertionPlan, PickPlace, Press, SlideStep, Step
+from bt_gasket.geometry.channels import channel_def
+from bt_gasket.geometry.paths import Polyline
+from bt_gasket.planning.channel_path import ChannelPath
 from bt_gasket.planning.orders import CLOSED_DEPTH, STRATEGIES, Strategy, binary_fractions, levels
+from bt_gasket.planning.zipper import KEEP_OFF, STEP, TURN_PER_METRE, longest_side_middle
 
 
 @dataclass(frozen=True)
@@ -181,79 +187,142 @@ def _corner_presses(sides: _Sides, side: int, done: Sequence[int]) -> list[Step]
 
 
 FLANK = 0.02  # m: flank presses land this far either side of a corner (the corner study)
+SEAM_CLEAR = 0.04  # m: the gasket's ends meet at least this far from a corner
 
 
-def plan_corners(side_lengths: Sequence[float], depth: float = CLOSED_DEPTH,
-                 flank: float = FLANK) -> InsertionPlan:
-    """The corner-aware plan (ours): seat both flanks of every corner before the corner.
+def seam_window(side_lengths: Sequence[float], gasket_length: float,
+                clear: float = SEAM_CLEAR) -> tuple[float, float]:
+    """The gasket fractions that, laid on the middle of the longest side, put the gasket's
+    ends on the side opposite (the last of `_Sides.side_order`), clear of its corners."""
+    sides = _Sides(tuple(float(x) for x in side_lengths))
+    order = sides.side_order()
+    total = sum(sides.lengths)
+    forward = ((sides.starts[order[-1]] - sides.u(order[0], 0.5)) % 1.0) * total
+    lo, hi = forward + clear, forward + sides.lengths[order[-1]] - clear
+    g_len = max(gasket_length, 1e-6)
+    return max(1.0 - hi / g_len, 0.05), min(1.0 - lo / g_len, 0.95)
 
-    Sides come longest first, then outward round the perimeter (`_Sides.side_order`), and the
-    gasket's two ends meet at the middle of the last side. A side is laid from its middle
-    (the first side) or from a seated corner outward: first its flank `flank` metres past the
-    corner, then the finished neighbour's flank is pressed again, then the corner itself is
-    laid with the tool over it and pressed before the tool lifts (a PickPlace at s = 0 or 1:
-    the tree runs it with `place_press`). Slides stay between a side's flanks: a slide
-    through a corner, or a turn in place at one, unseats it (and stops the arm on the twin).
+
+def plan_corners(side_lengths: Sequence[float], gasket_length: float | None = None,
+                 anchor_g: float | None = None, step: float = STEP, flank: float = FLANK,
+                 end_margin: float = 0.03,
+                 gasket_start: tuple[float, float] | None = None) -> InsertionPlan:
+    """The corner-aware plan (ours): zip outward from the longest side's middle, and seat
+    both flanks of every corner before the corner itself.
+
+    Gasket fraction `anchor_g` (in the plan's orientation; unset: the one that puts the ends
+    at the middle of the opposite side) is laid first on the middle of the longest side. Two
+    arms then walk outward to the gasket's ends, which meet on the opposite side, the shorter
+    arm first. Along a side a point is laid every `step` metres, slid in from the seated part
+    and pressed (as the anchored zipper). A slide never passes a corner, nor does the tool
+    turn at one: each arm stops `flank` metres before a corner, lays the next side's flank
+    `flank` metres past it (placed and pressed), presses the first flank again, then lays the
+    corner itself with the tool over it and presses before the tool lifts (a PickPlace at
+    s = 0 of the side that starts there: a tree runs it with `place_press`), and goes on
+    from the flank past it. Corners come from the sides, so any closed polygon works.
     """
     sides = _Sides(tuple(float(x) for x in side_lengths))
     n_sides = len(sides.lengths)
     if n_sides < 3:
         raise ValueError(f"a closed channel needs at least 3 sides, got {n_sides}")
-    if flank <= 0:
-        raise ValueError(f"flank must be positive, got {flank}")
-    interior = sorted(s for s in binary_fractions(depth) if 0 < s < 1)
+    if flank <= 0 or step <= 2 * flank:
+        raise ValueError(f"need 0 < flank ({flank} m) and step ({step} m) > 2 flank")
+    total = sum(sides.lengths)
+    g_len = total if gasket_length is None else float(gasket_length)
     order = sides.side_order()
-    last = order[-1]
-    anchor = sides.u(last, 0.5) - 0.5  # the gasket's ends meet at the last side's middle
+    p_anchor = sides.u(order[0], 0.5)
+    if anchor_g is None:  # the ends at the middle of the opposite side
+        seam = ((sides.u(order[-1], 0.5) - p_anchor) % 1.0) * total
+        anchor_g = 1.0 - seam / g_len
+    g_a = float(anchor_g)
 
-    def place(side: int, s: float) -> PickPlace:
-        return PickPlace(gasket_s=round(_gasket_s_centred(sides, side, s, anchor), 6),
-                         channel_s=s, segment=side)
+    def where(x: float) -> tuple[int, float]:
+        p = (p_anchor + x / total) % 1.0
+        starts = sides.starts
+        side = max(i for i in range(n_sides) if starts[i] <= p + 1e-12)
+        return side, min(max((p - starts[side]) * total / sides.lengths[side], 0.0), 1.0)
 
-    def flank_s(side: int, corner: float) -> float:
-        f = min(flank / sides.lengths[side], 0.25)
-        return round(f if corner == 0.0 else 1.0 - f, 6)
+    def place(x: float, seat: bool = True) -> PickPlace:
+        side, s = where(x)
+        return PickPlace(gasket_s=round(min(max(g_a + x / g_len, 0.0), 1.0), 6),
+                         channel_s=round(s, 6), segment=side, seat=seat)
 
-    steps: list[Step] = []
-    sections: list[int] = []
-    done: set[int] = set()
-    for side in order:
+    def press(x: float) -> Press:
+        side, s = where(x)
+        return Press(channel_s=round(s, 6), segment=side)
+
+    def slide(x0: float, x1: float) -> SlideStep:
+        side, _ = where(x0 if abs(x1 - x0) < 1e-9 else x0 + 0.5 * (x1 - x0))
+        return SlideStep(from_s=round(where(x0)[1], 6), to_s=round(where(x1)[1], 6),
+                         segment=side)
+
+    # corner k (where side k starts), as arc metres ahead of the anchor
+    ahead = [((sides.starts[k] - p_anchor) % 1.0) * total for k in range(n_sides)]
+    margin = min(end_margin / max(g_len, 1e-6), 0.2)
+    ends = sorted([(1.0 - margin - g_a) * g_len, -(g_a - margin) * g_len], key=abs)
+    steps: list[Step] = [place(0.0)]
+    sections = [0]
+    for end_x in ends:
         sections.append(len(steps))
-        before, after = _neighbours(side, n_sides)
-        seated = [c for c, nb in ((0.0, before), (1.0, after)) if nb in done]
-        for corner in seated:
-            nb = before if corner == 0.0 else after
-            steps += [place(side, flank_s(side, corner)),
-                      Press(channel_s=flank_s(nb, 1.0 - corner), segment=nb),
-                      place(side, corner)]
-        length = sides.lengths[side]
-        # a point this near a flank laid here is left to the slide (the legs keep their middle)
-        pts = [s for s in interior
-               if all(abs(s - flank_s(side, c)) * length >= 2 * flank for c in seated)]
-        if side == last:
-            pts = [s for s in pts if s != 0.5]
-            steps += [place(side, s) for s in pts]
-            steps += [PickPlace(gasket_s=1.0, channel_s=0.5, segment=side),
-                      PickPlace(gasket_s=0.0, channel_s=0.5, segment=side)]
-        else:
-            # outward from the seated corner (or from the middle on the first side)
-            pts = (sorted(pts, reverse=seated == [1.0]) if seated
-                   else sorted(pts, key=lambda s: (abs(s - 0.5), s)))
-            steps += [place(side, s) for s in pts]
-        lo, hi = flank_s(side, 0.0), flank_s(side, 1.0)
-        if not seated:
-            steps += [SlideStep(from_s=0.5, to_s=hi, segment=side),
-                      SlideStep(from_s=0.5, to_s=lo, segment=side)]
-        elif len(seated) == 2:
-            steps += [SlideStep(from_s=lo, to_s=0.5, segment=side),
-                      SlideStep(from_s=hi, to_s=0.5, segment=side)]
-        else:
-            a, b = (lo, hi) if seated == [0.0] else (hi, lo)
-            steps.append(SlideStep(from_s=a, to_s=b, segment=side))
-        done.add(side)
-    # the last side closes the loop: its far corner meets the first side's (done) too, so
-    # both corners of the last side were laid above; nothing is left open
-    return InsertionPlan(strategy="corners", steps=steps, sections=sections)
+        d = 1.0 if end_x > 0 else -1.0
+        corner_x = [a if d > 0 else a - total for a in ahead]  # corner k, along this arm
+        corners = sorted((c for c in corner_x if 0 < d * c < d * end_x - flank), key=abs)
+        x = 0.0
+        for stop in [*corners, None]:
+            target = end_x if stop is None else stop - d * flank
+            while d * (target - x) > 1e-6:
+                nxt = x + d * step
+                if d * (nxt - target) > 0 or d * (target - nxt) < flank:
+                    nxt = target  # no stub of a stretch before the flank or the end
+                steps += [place(nxt, seat=False), slide(x, nxt)]
+                if not (stop is not None and abs(nxt - target) < 1e-9):
+                    steps.append(press(nxt))  # a flank is pressed once its corner's other is laid
+                x = nxt
+            if stop is None:
+                seam = end_x + d * margin * g_len
+                steps.append(slide(x, seam))  # the gasket's last centimetres, up to its end
+                break
+            k = corner_x.index(stop)
+            past = stop + d * flank
+            steps += [place(past), press(x),
+                      PickPlace(gasket_s=round(min(max(g_a + stop / g_len, 0.0), 1.0), 6),
+                                channel_s=0.0, segment=k)]
+            x = past
+    return InsertionPlan(strategy="corners", steps=steps, sections=sections,
+                         gasket_start=gasket_start)
+
+
+def corner_anchor(channel: ChannelPath, gasket: Polyline,
+                  samples: int = 161) -> tuple[float, tuple[float, float]]:
+    """(the gasket fraction to lay first, in the plan's orientation; where that orientation's
+    fraction 0 end lies): the anchored zipper's least turn and carry onto the longest side's
+    middle, among the points that put the ends on the opposite side (`seam_window`).
+
+    The paper's choice (the gasket's middle, whatever its heading) springs off the mouth on
+    the twin; a point that barely turns holds. No admissible point: the window's middle.
+    """
+    lengths = channel.side_lengths()
+    lo, hi = seam_window(lengths, gasket.length)
+    u = longest_side_middle(channel)
+    tc, pc = channel.tangent(u), channel.point(u)
+    spec = channel_def(channel.estimate.kind)
+    best: tuple[float, float, bool] | None = None
+    for g in np.linspace(0.05, 0.95, samples):
+        xy = gasket.point(float(g))
+        lateral = channel.distance(xy)
+        if spec.inner_width / 2 < lateral < spec.body_width / 2 + KEEP_OFF:
+            continue  # on the walls or against them: the jaws would land on the body
+        dot = float(np.dot(gasket.tangent(float(g)), tc))
+        plan_g = 1.0 - float(g) if dot < 0 else float(g)
+        if not lo <= plan_g <= hi:
+            continue
+        cost = (math.degrees(math.acos(min(1.0, abs(dot))))
+                + TURN_PER_METRE * float(np.linalg.norm(xy - pc)))
+        if best is None or cost < best[0]:
+            best = (cost, plan_g, dot < 0)
+    plan_g, reversed_ = (best[1], best[2]) if best is not None else ((lo + hi) / 2, False)
+    start = gasket.point(1.0 if reversed_ else 0.0)
+    return plan_g, (float(start[0]), float(start[1]))
 
 
 def is_corner_step(step: object) -> bool:

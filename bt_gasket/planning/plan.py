@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from bt_gasket.blackboard import ChannelEstimate, GasketEstimate, InsertionPlan
 from bt_gasket.planning.channel_path import ChannelPath, gasket_path
-from bt_gasket.planning.closed import plan_closed, plan_corners
+from bt_gasket.planning.closed import corner_anchor, plan_closed, plan_corners
 from bt_gasket.planning.open import plan_open
 from bt_gasket.planning.orders import CLOSED_DEPTH, OPEN_DEPTH, Strategy
 from bt_gasket.planning.zipper import STEP, plan_zipper
@@ -28,8 +28,13 @@ def make_plan(
     if strategy == "corners":
         if not channel.closed:
             raise ValueError("the corners plan is for closed channels; this one is open")
-        return plan_corners(ChannelPath.of(channel).side_lengths(),
-                            CLOSED_DEPTH if depth is None else depth)
+        path = ChannelPath.of(channel)
+        if gasket is None:
+            return plan_corners(path.side_lengths(), step=STEP if step is None else step)
+        g_path = gasket_path(gasket)
+        anchor_g, start = corner_anchor(path, g_path)
+        return plan_corners(path.side_lengths(), g_path.length, anchor_g,
+                            step=STEP if step is None else step, gasket_start=start)
     if not channel.closed:
         return plan_open(strategy, OPEN_DEPTH if depth is None else depth)
     path = ChannelPath.of(channel)
