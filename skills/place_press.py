@@ -27,11 +27,16 @@ from .press import Press
 _PRESS = Press.Params.model_fields
 
 
+def _as_press(name: str) -> Any:
+    """The press skill's own field definition (default, bounds, description), reused."""
+    return _PRESS[name]
+
+
 class PlacePressParams(shift_place.ShiftPlaceParams):
-    force_n: float = _PRESS["force_n"]
-    press_speed: float = _PRESS["speed"]
-    below_rim: float = _PRESS["below_rim"]
-    open_before_lift: float | None = _PRESS["open_before_lift"]
+    force_n: float = _as_press("force_n")
+    press_speed: float = _as_press("speed")
+    below_rim: float = _as_press("below_rim")
+    open_before_lift: float | None = _as_press("open_before_lift")
     release_width: float = Field(0.02, gt=0, description="m: open the jaws only this far "
                                  "(a little wider than the rope), so the pads stay either "
                                  "side of it at the mouth")
@@ -47,6 +52,7 @@ class PlacePress(shift_place.ShiftPlace):
 
     Params = PlacePressParams
     params: PlacePressParams
+    result: bb.PressResult | None = None  # what the press after the release measured
     WRITES: ClassVar[dict[str, str]] = {
         bb.LAST_PLACE: "where the gasket was laid (channel u)",
         bb.LAST_PRESS: "where the press after the release reached its force"}
@@ -54,6 +60,7 @@ class PlacePress(shift_place.ShiftPlace):
     def motions(self) -> Generator[Motion, dict[str, Any], None]:
         p = self.params
         laid = super().motions()
+        assert isinstance(laid, Generator)  # the pick-place's motions are a generator
         info: dict[str, Any] | None = None
         while True:
             try:
@@ -87,7 +94,7 @@ class PlacePress(shift_place.ShiftPlace):
         self._stage = "done"
 
     def initialise(self) -> None:
-        self.result: bb.PressResult | None = None
+        self.result = None
         super().initialise()
 
     def carry_height(self, t: pick_place.Target) -> tuple[float, float]:

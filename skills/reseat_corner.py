@@ -29,8 +29,8 @@ class ReseatCornerParams(Press.Params, CornerParams):
 class ReseatCorner(Press):
     """Press the first part of the corner that is out of the channel (flanks, then corner)."""
 
-    Params = ReseatCornerParams  # type: ignore[assignment]
-    params: ReseatCornerParams  # type: ignore[assignment]
+    Params = ReseatCornerParams
+    params: ReseatCornerParams
     READS: ClassVar[dict[str, str]] = {
         bb.PLAN: "the current step (when no corner is given)",
         bb.CHANNEL: "the perceived channel",
