@@ -107,7 +107,8 @@ def running_leaf(model: TreeModel, index: int) -> list[StatusChange]:
 @pytest.mark.parametrize(("width", "height"), [(60, 15), (80, 24)])
 def test_a_small_terminal_shows_the_running_leaf_and_the_latest_failures(width,
                                                                          height) -> None:
-    model = TreeModel.from_root(load_tree(TREES / "binary_plus.yaml"))
+    # binary.yaml: binary_plus nests deeper (its corners branch) than 15 lines can show
+    model = TreeModel.from_root(load_tree(TREES / "binary.yaml"))
     parents = {r.parent for r in model.rows}
     leaves = [i for i in range(len(model.rows)) if i not in parents]
     leaf = leaves[len(leaves) * 2 // 3]  # deep in the tree, far past the first screen
@@ -119,6 +120,6 @@ def test_a_small_terminal_shows_the_running_leaf_and_the_latest_failures(width,
     text = drawn(width, height, changes, model)
     assert len(text.splitlines()) <= height
     assert "* THE RUNNING LEAF" in text
-    assert "* Binary+" in text  # the root of the running path
+    assert "* Binary search" in text  # the root of the running path
     if height >= 24:  # room for the failures too, the latest one at least
         assert "failure 1" in text
