@@ -95,10 +95,14 @@ def test_the_gripper_over_the_gasket_is_reported_as_occlusion() -> None:
             if handle.poll()[0] != Status.RUNNING:
                 break
         frame = tw.capture("overhead")
+    frame.in_view = ("gripper",)  # the caller moved the tool there, so it says so
     result = perceive_scene(frame)
     assert result.channel is not None and result.channel.estimate.kind == "straight"
     assert result.gasket is None
-    assert result.error.code == "gasket_occluded" and "gripper" in str(result.error)
+    assert result.error.code == "gasket_occluded" and "the gripper" in str(result.error)
+    frame.in_view = ()  # nobody said a tool is in view: the occluder is not guessed
+    unknown = perceive_scene(frame)
+    assert unknown.error.code == "gasket_occluded" and "gripper" not in str(unknown.error)
 
 
 def test_perceive_skill_writes_the_blackboard_in_a_tree(tmp_path: Path) -> None:

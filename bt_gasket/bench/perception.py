@@ -56,6 +56,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "distractor": lambda s: _distractor(s, rng),
         "dark_object_touching": lambda s: _touching(s, rng),
         "gripper_in_view": lambda s: s.gripper_frame,
+        "jpeg40": lambda s: _with_image(s.frame, jpeg(s.frame.image, 40)),
+        "photo_like": lambda s: photo_like(s.frame, rng),
+        "side_light": lambda s: s.variant("side"),
+        "grey_channel": lambda s: s.variant("grey"),
+        "camera_raised_stale_model": lambda s: s.variant("raised"),
+        "camera_shifted_stale_model": lambda s: s.variant("shifted"),
+        "camera_tilted_stale_model": lambda s: s.variant("tilted"),
+        "camera_raised_matching_model": lambda s: s.moved_model("raised"),
+        "camera_shifted_matching_model": lambda s: s.moved_model("shifted"),
+        "camera_tilted_matching_model": lambda s: s.moved_model("tilted"),
     }
     figures: dict[str, Any] = {
         "scenes_per_channel": n,
@@ -94,10 +104,27 @@ class Scene:
                              height=int(data["image"].shape[0]),
                              cam_to_world=data["cam_to_world"])
         self.frame = Frame(image=data["image"], camera=camera)
-        self.gripper_frame = Frame(image=data["gripper_image"], camera=camera)
+        # the twin moved its tool over the rope: the capturer knows it is in view
+        self.gripper_frame = Frame(image=data["gripper_image"], camera=camera,
+                                   in_view=("gripper",))
         self.vertices = data["vertices"][:, :2]
         self.gripper_vertices = data["gripper_vertices"][:, :2]
         self.pose = Pose2D(*(float(v) for v in data["pose"]))
+        self.images = {k[:-6]: v for k, v in data.items() if k.endswith("_image")}
+        self.moved = {k[:-13]: v for k, v in data.items() if k.endswith("_cam_to_world")
+                      and k != "cam_to_world"}
+
+    def variant(self, name: str) -> Frame:
+        """A twin variant of this scene (side, grey, raised, shifted, tilted) with the model
+        that was used before the change (a moved camera's image with the stale model)."""
+        return Frame(image=self.images[name], camera=self.frame.camera)
+
+    def moved_model(self, name: str) -> Frame:
+        """A moved camera's image with its own, updated model."""
+        camera = self.frame.camera
+        return Frame(image=self.images[name],
+                     camera=CameraModel(K=camera.K, width=camera.width, height=camera.height,
+                                        cam_to_world=self.moved[name]))
 
 
 def _twin_signature() -> str:
@@ -156,7 +183,7 @@ def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_K
         s = seed + 100_000 * k
         got = 0
         while got < n:
-            path = folder / f"{kind}_{s}.npz"
+            path = folder / f"{kind}_{s}_v{RENDER_VERSION}.npz"
             if keep and path.exists():
                 data = dict(np.load(path))
             else:
@@ -174,6 +201,11 @@ def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_K
     return out, skipped
 
 
+RENDER_VERSION = 2  # bump when _render returns more images (old cache files lack them)
+SIDE_LIGHT_DIR = (0.85, 0.25, -0.45)  # a low sun from +x: one flank of the rope in shade
+GREY_CHANNEL_RGBA = (0.40, 0.40, 0.41, 1.0)  # renders at V about 120 (the defaults expect < 95)
+
+
 def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     from bt_gasket.backends.base import MoveTo, Pose, Status
     from bt_gasket.backends.mujoco import MujocoBackend
@@ -181,6 +213,7 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     with MujocoBackend(kind, seed) as twin:
         frame, truth = twin.capture("overhead"), twin.truth()
         rng = np.random.default_rng(seed)
+        extra = _variants(twin, rng)
         v = truth.vertices[int(rng.integers(len(truth.vertices) // 4,
                                             3 * len(truth.vertices) // 4))]
         handle = twin.start(MoveTo(Pose(float(v[0]), float(v[1]), 0.04,
@@ -194,8 +227,61 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     return {
         "image": frame.image, "K": frame.camera.K, "cam_to_world": frame.camera.cam_to_world,
         "vertices": truth.vertices, "pose": np.array([truth.pose.x, truth.pose.y, truth.pose.yaw]),
-        "gripper_image": gripper.image, "gripper_vertices": after.vertices,
+        "gripper_image": gripper.image, "gripper_vertices": after.vertices, **extra,
     }
+
+
+def _variants(twin: Any, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The same scene under a side light, with a grey channel, and from moved cameras.
+
+    Each changes the twin's model in place (light direction, material colour, camera pose)
+    and puts it back after rendering; the moved camera's own model comes with its image.
+    """
+    import mujoco
+
+    model = twin.physics.model
+    out: dict[str, np.ndarray] = {}
+    sun = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, "sun")
+    saved = (model.light_dir[sun].copy(), model.light_diffuse[sun].copy(),
+             model.vis.headlight.diffuse.copy())
+    model.light_dir[sun] = np.asarray(SIDE_LIGHT_DIR) / np.linalg.norm(SIDE_LIGHT_DIR)
+    model.light_diffuse[sun] = (0.75, 0.75, 0.75)
+    model.vis.headlight.diffuse[:] = (0.08, 0.08, 0.08)
+    out["side_image"] = twin.capture("overhead").image
+    model.light_dir[sun], model.light_diffuse[sun], model.vis.headlight.diffuse[:] = saved
+    mat = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, "channel")
+    rgba = model.mat_rgba[mat].copy()
+    model.mat_rgba[mat] = GREY_CHANNEL_RGBA
+    out["grey_image"] = twin.capture("overhead").image
+    model.mat_rgba[mat] = rgba
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
+    pos, quat = model.cam_pos[cam].copy(), model.cam_quat[cam].copy()
+    heading = float(rng.uniform(-math.pi, math.pi))
+    tilt = math.radians(float(rng.uniform(1.0, 3.0)))
+    moves = {
+        "raised": (pos + np.array([0.0, 0.0, 0.10 if rng.random() < 0.5 else -0.10]), quat),
+        "shifted": (pos + 0.05 * np.array([math.cos(heading), math.sin(heading), 0.0]), quat),
+        "tilted": (pos, _tilted(quat, heading, tilt)),
+    }
+    for name, (p, q) in moves.items():
+        model.cam_pos[cam], model.cam_quat[cam] = p, q
+        moved = twin.capture("overhead")
+        out[f"{name}_image"] = moved.image
+        out[f"{name}_cam_to_world"] = moved.camera.cam_to_world
+    model.cam_pos[cam], model.cam_quat[cam] = pos, quat
+    return out
+
+
+def _tilted(quat: np.ndarray, heading: float, angle: float) -> np.ndarray:
+    """The camera quaternion turned by `angle` about the horizontal axis at `heading`."""
+    import mujoco
+
+    axis = np.array([math.cos(heading), math.sin(heading), 0.0])
+    turn = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(turn, axis, angle)
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, turn, np.asarray(quat, float))
+    return out
 
 
 # --- degradations ---------------------------------------------------------------------------
@@ -203,6 +289,41 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
 
 def _with_image(frame: Frame, image: np.ndarray) -> Frame:
     return Frame(image=image, camera=frame.camera)
+
+
+def jpeg(image: np.ndarray, quality: int) -> np.ndarray:
+    """The image after a JPEG round trip at this quality (4:2:0 chroma, as cameras send)."""
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    assert ok
+    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
+WARM_GAINS = (1.12, 1.0, 0.80)  # R, G, B: a tungsten-ish white balance
+VIGNETTE_CORNER = 0.65  # brightness at the image corners, relative to the centre
+
+
+def photo_like(frame: Frame, rng: np.random.Generator, scale: float = 0.8) -> Frame:
+    """A render made to look like a photo: blur, noise, warm white balance, vignetting,
+    resized to 80 % (the camera model scaled with it), then JPEG at quality 40."""
+    img = cv2.GaussianBlur(frame.image, (0, 0), 1.0).astype(np.float32)
+    img += rng.normal(0.0, 4.0, img.shape).astype(np.float32)
+    img *= np.asarray(WARM_GAINS, np.float32)
+    h, w = img.shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    r2 = ((xx - w / 2) ** 2 + (yy - h / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    img *= (1.0 - (1.0 - VIGNETTE_CORNER) * r2)[..., None]
+    img8 = np.clip(img, 0, 255).astype(np.uint8)
+    nw, nh = round(w * scale), round(h * scale)
+    small = cv2.resize(img8, (nw, nh), interpolation=cv2.INTER_AREA)
+    cam = frame.camera
+    K = np.asarray(cam.K, float).copy()
+    K[0, 0] *= nw / w
+    K[1, 1] *= nh / h
+    K[0, 2] = (K[0, 2] + 0.5) * nw / w - 0.5  # pixel centres at i + 0.5 scale about 0
+    K[1, 2] = (K[1, 2] + 0.5) * nh / h - 0.5
+    camera = CameraModel(K=K, width=nw, height=nh, cam_to_world=cam.cam_to_world)
+    return Frame(image=jpeg(small, 40), camera=camera)
 
 
 def _noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:

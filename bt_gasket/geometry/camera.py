@@ -7,6 +7,7 @@ a calibrated cell may carry a pixel-to-table homography instead of full extrinsi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,9 @@ class CameraModel:
     cam_to_world: np.ndarray = field(default_factory=lambda: np.eye(4))  # 4x4, OpenCV axes
     homography: np.ndarray | None = None  # 3x3, pixel (u, v, 1) -> table (x, y, 1)
     table_z: float = 0.0
+    # colour thresholds measured for this camera (`bt-gasket calibrate-colours`): the fields of
+    # perception's SegmentationParams, validated there; None: measured on every frame
+    colours: dict[str, Any] | None = None
 
     def world_to_pixel(self, points: np.ndarray) -> np.ndarray:
         """Project world points (N,3), or table points (N,2) at table_z, to pixels (N,2)."""
@@ -74,3 +78,6 @@ class Frame:
     camera: CameraModel
     stamp: float = 0.0
     name: str = "overhead"
+    # what the capturer knows is in view besides the scene (for example "gripper"): perception
+    # gives such an object a colour class and names it when it hides the gasket
+    in_view: tuple[str, ...] = ()

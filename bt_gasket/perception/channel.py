@@ -31,6 +31,7 @@ from bt_gasket.perception.alignment import (
     overlap,
     refine,
 )
+from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import BadImage, ChannelNotFound, ChannelOutOfView
 from bt_gasket.perception.segmentation import (
     Method,
@@ -150,6 +151,8 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     image = check_image(frame.image, frame.camera)
     camera = frame.camera
     temps = list(templates or registered_templates())
+    if segmentation is None:
+        params = params or frame_colours(frame, image)
     seg = segmentation or segment(smooth(image, params), method, params)
     candidates = find_candidates(seg, camera, temps)
     if not candidates:

@@ -19,6 +19,7 @@ from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.paths import resample
 from bt_gasket.perception import skeleton as sk
 from bt_gasket.perception.channel import pixel_scale
+from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import (
     GasketCrossing,
     GasketEndpoints,
@@ -76,12 +77,14 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
     image = check_image(frame.image, frame.camera)
     camera = frame.camera
     spec = spec or GasketSpec()
+    if segmentation is None:
+        params = params or frame_colours(frame, image)
     seg = segmentation or segment(smooth(image, params), "hsv", params)
     parts = gasket_mask(seg, camera, spec)
     if not parts:
         raise GasketNotFound("no gasket in view: no white region as large as a piece of it")
     if len(parts) > 1:
-        blocker = _occluder(parts, seg)
+        blocker = _occluder(parts, seg, frame.in_view)
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
                              "of it")
     mask = parts[0]
@@ -129,7 +132,7 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
                 f"view (need {min_visible:.0%}): it runs out of the image")
         raise GasketOccluded(
             f"only {length * 1000:.0f} mm of the {spec.length * 1000:.0f} mm gasket is seen end "
-            "to end: part of it is hidden (by the gripper?) or lifted")
+            f"to end: part of it is hidden{_by(frame.in_view)} or lifted")
     if length > 1.25 * spec.length:
         raise GasketNotFound(
             f"the white region is {length * 1000:.0f} mm long, more than the "
@@ -149,13 +152,22 @@ def perceive_gasket(frame: Frame, channel: ChannelEstimate | None = None,
     return detect_gasket(frame, channel, **options).estimate  # type: ignore[arg-type]
 
 
-def _occluder(parts: list[np.ndarray], seg: Segmentation) -> str:
-    """Name what lies between the pieces, for the failure message."""
+def _by(in_view: tuple[str, ...]) -> str:
+    """' (by the gripper)' when the capturer said an object is in view, else nothing."""
+    return f" (by the {' or the '.join(in_view)})" if in_view else ""
+
+
+def _occluder(parts: list[np.ndarray], seg: Segmentation, in_view: tuple[str, ...] = ()) -> str:
+    """Name what lies between the pieces, for the failure message.
+
+    Only an object the capturer said is in view is named: with no tool in view, a grey
+    occluder is "an object", never a guessed gripper.
+    """
     near = np.zeros(seg.other.shape, bool)
     for p in parts:
         near |= cv2.dilate(p.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
     if np.count_nonzero(near & seg.other) > 20:
-        return "an object (the gripper?)"
+        return f"the {' or the '.join(in_view)}" if in_view else "an object"
     if np.count_nonzero(near & seg.channel) > 20:
         return "the channel or a dark object"
     return "something"

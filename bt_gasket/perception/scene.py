@@ -10,6 +10,7 @@ from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.errors import PerceptionError
 from bt_gasket.geometry.camera import Frame
 from bt_gasket.perception.channel import CentrelineSource, ChannelDetection, detect_channel
+from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.gasket import MIN_VISIBLE, GasketDetection, detect_gasket
 from bt_gasket.perception.segmentation import (
     Method,
@@ -43,12 +44,14 @@ def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
 
     The gasket is looked for even when the channel is not found (mapped to the table plane
     then), so one look reports everything that went wrong. `templates` limits the channels
-    classified among (default: every registered one).
+    classified among (default: every registered one). With no `params`, the thresholds are
+    the camera's (camera.yaml's `colours`), else measured on this frame (colours.py).
     """
     result = SceneResult()
     errors: list[PerceptionError] = []
     try:
         image = check_image(frame.image, frame.camera)
+        params = params or frame_colours(frame, image)
         seg = segment(smooth(image, params), method, params)
     except PerceptionError as exc:
         return SceneResult(error=exc, errors=(str(exc),))

@@ -32,10 +32,20 @@ class SegmentationParams(BaseModel):
     gasket_max_s: int = 16  # white: nearly unsaturated (rope S <= 7; the grey gripper has 22)
     gasket_min_v: int = 110
     channel_max_v: int = 95  # black body: dark whatever its (unreliable) hue
+    # R, G, B gains applied before the thresholds: a warm camera's white rope made white again
+    # (measured on the rope by calibrate-colours; 1, 1, 1 leaves the image as it is)
+    white_balance: tuple[float, float, float] = (1.0, 1.0, 1.0)
     # edge path (the paper's): grey threshold, Canny hysteresis pair, dilation
     edge_gray_max: int = 70
     canny: tuple[int, int] = (100, 255)
     edge_dilate: int = 3
+
+    @field_validator("white_balance")
+    @classmethod
+    def _gains(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not all(0.25 <= g <= 4.0 for g in value):
+            raise ValueError(f"white_balance gains must lie in 0.25-4, got {value}")
+        return value
 
     @field_validator("blur")
     @classmethod
@@ -83,6 +93,7 @@ def segment(image: np.ndarray, method: Method = "hsv",
             params: SegmentationParams | None = None) -> Segmentation:
     """Classify every pixel of a smoothed RGB image."""
     p = params or SegmentationParams()
+    image = balance(image, p.white_balance)
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     table = (h >= p.table_hue[0]) & (h <= p.table_hue[1]) & (s >= p.table_min_s) & (
@@ -96,6 +107,14 @@ def segment(image: np.ndarray, method: Method = "hsv",
         raise ValueError(f"unknown segmentation method {method!r}; expected 'hsv' or 'edges'")
     other = ~(table | gasket | channel)
     return Segmentation(table=table, gasket=gasket, channel=channel, other=other)
+
+
+def balance(image: np.ndarray, gains: tuple[float, float, float]) -> np.ndarray:
+    """The RGB image with each channel scaled by its gain (unchanged for unit gains)."""
+    if all(g == 1.0 for g in gains):
+        return image
+    out = image.astype(np.float32) * np.asarray(gains, np.float32)
+    return np.clip(out, 0, 255).astype(np.uint8)
 
 
 def edge_mask(image: np.ndarray, params: SegmentationParams | None = None) -> np.ndarray:
