@@ -49,6 +49,7 @@ class FailureCode(StrEnum):
     GASKET_LOOP = "gasket_loop"
     GASKET_ENDPOINTS = "gasket_endpoints"
     GASKET_OUT_OF_VIEW = "gasket_out_of_view"
+    CAMERA_MISMATCH = "camera_mismatch"  # the camera model does not fit the image
     # missing inputs on the blackboard
     NO_CHANNEL = "no_channel"
     NO_PERCEPTION = "no_perception"  # no /channel or /gasket

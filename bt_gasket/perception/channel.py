@@ -32,7 +32,12 @@ from bt_gasket.perception.alignment import (
     refine,
 )
 from bt_gasket.perception.colours import frame_colours
-from bt_gasket.perception.errors import BadImage, ChannelNotFound, ChannelOutOfView
+from bt_gasket.perception.errors import (
+    BadImage,
+    CameraMismatch,
+    ChannelNotFound,
+    ChannelOutOfView,
+)
 from bt_gasket.perception.segmentation import (
     Method,
     Segmentation,
@@ -41,6 +46,7 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
+from bt_gasket.perception.selfcheck import ChannelFit, channel_fit
 from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
@@ -69,6 +75,7 @@ class ChannelDetection:
     candidate: Candidate
     tried: list[tuple[str, float]] = field(default_factory=list)
     skeleton_px: np.ndarray | None = None  # (N,2) x, y ordered skeleton (skeleton source)
+    fit: ChannelFit | None = None  # the camera self-check's residuals
 
 
 def pixel_scale(camera: CameraModel) -> float:
@@ -143,10 +150,13 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                    params: SegmentationParams | None = None,
                    templates: Sequence[Template] | None = None,
                    min_score: float = MIN_SCORE,
-                   segmentation: Segmentation | None = None) -> ChannelDetection:
+                   segmentation: Segmentation | None = None,
+                   check_camera: bool = True) -> ChannelDetection:
     """Find, classify and localise the channel; raise a PerceptionError saying why not.
 
     `segmentation` lets a caller that also looks for the gasket classify the pixels once.
+    `check_camera` refuses (CameraMismatch) a channel whose size or shape through the camera
+    model differs from its definition (selfcheck.py).
     """
     image = check_image(frame.image, frame.camera)
     camera = frame.camera
@@ -198,6 +208,23 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     for margin in (5, 2):  # coarse, then tight: a touching object's edge pixels go too
         pose = robust_refine(template, pose, camera, observed, known, cand.roi, margin)
     pose = canonical_pose(template, pose)
+    # the gasket and occluders are unknown; the thin band of blended pixels along the body's
+    # edge (neither table nor dark) is where the edge is, so an opening keeps it in
+    other = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                             np.ones((5, 5), np.uint8)).astype(bool)
+    unknown = cand.roi.crop(seg.gasket | other)
+    fit = channel_fit(template, pose, camera, image, seg.table, unknown, cand.roi)
+    if not fit.ok:
+        # a dark object pressed against the body also bends the fit: without its blob, the
+        # rest of the outline must fit (the channel is then right); a wrong camera model
+        # misfits the whole outline, not one place
+        blob = touching_blob(template, pose, camera, observed, cand.roi)
+        if blob is not None:
+            fit = channel_fit(template, pose, camera, image, seg.table, unknown | blob,
+                              cand.roi)
+    if check_camera and not fit.ok:
+        raise CameraMismatch(f"the camera model does not fit this image: recalibrate (the "
+                             f"{template.kind} channel measures {fit.summary()})")
     skel_px = None
     if centreline == "skeleton":
         skel_px = template_skeleton(template, pose, camera, cand.roi)
@@ -205,7 +232,7 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                                     skeleton_points(template, skel_px, camera))
     else:
         estimate = channel_estimate(template.channel, pose, score)
-    return ChannelDetection(estimate, template, pose, cand, tried, skel_px)
+    return ChannelDetection(estimate, template, pose, cand, tried, skel_px, fit)
 
 
 def _observation(cand: Candidate, seg: Segmentation,
@@ -236,6 +263,22 @@ def robust_refine(template: Template, pose: Pose2D, camera: CameraModel, observe
     before = overlap(fitted, kept, sure)
     after = overlap(template.render(moved, camera, roi.shape, roi.offset), kept, sure)
     return moved if after > before else pose
+
+
+def touching_blob(template: Template, pose: Pose2D, camera: CameraModel,
+                  observed: np.ndarray, roi: Roi, margin_px: int = 4) -> np.ndarray | None:
+    """The largest blob of dark pixels outside the fitted silhouette (grown by a margin), or
+    None when there are hardly any."""
+    fitted = template.render(pose, camera, roi.shape, roi.offset)
+    k = 2 * margin_px + 1
+    near = cv2.dilate(fitted, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))) > 0
+    outliers = (observed & ~near).astype(np.uint8)
+    if np.count_nonzero(outliers) < 0.01 * max(int(np.count_nonzero(observed)), 1):
+        return None
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(outliers, connectivity=8)
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * margin_px + 1,) * 2)
+    return cv2.dilate((labels == biggest).astype(np.uint8), grow).astype(bool)
 
 
 def perceive_channel(frame: Frame, **options: object) -> ChannelEstimate:

@@ -27,6 +27,12 @@ class ChannelOutOfView(PerceptionFailure):
     code = "channel_out_of_view"
 
 
+class CameraMismatch(PerceptionFailure):
+    """The channel seen through the camera model is not its definition's size or shape."""
+
+    code = "camera_mismatch"
+
+
 class GasketNotFound(PerceptionFailure):
     code = "gasket_not_found"
 
