@@ -60,12 +60,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "photo_like": lambda s: photo_like(s.frame, rng),
         "side_light": lambda s: s.variant("side"),
         "grey_channel": lambda s: s.variant("grey"),
-        "camera_raised_stale_model": lambda s: s.variant("raised"),
-        "camera_shifted_stale_model": lambda s: s.variant("shifted"),
-        "camera_tilted_stale_model": lambda s: s.variant("tilted"),
-        "camera_raised_matching_model": lambda s: s.moved_model("raised"),
-        "camera_shifted_matching_model": lambda s: s.moved_model("shifted"),
-        "camera_tilted_matching_model": lambda s: s.moved_model("tilted"),
+        "camera_raised_stale_model": lambda s: s.moved("raised", False),
+        "camera_shifted_stale_model": lambda s: s.moved("shifted", False),
+        "camera_tilted_stale_model": lambda s: s.moved("tilted", False),
+        "camera_raised_matching_model": lambda s: s.moved("raised", True),
+        "camera_shifted_matching_model": lambda s: s.moved("shifted", True),
+        "camera_tilted_matching_model": lambda s: s.moved("tilted", True),
     }
     figures: dict[str, Any] = {
         "scenes_per_channel": n,
@@ -111,20 +111,43 @@ class Scene:
         self.gripper_vertices = data["gripper_vertices"][:, :2]
         self.pose = Pose2D(*(float(v) for v in data["pose"]))
         self.images = {k[:-6]: v for k, v in data.items() if k.endswith("_image")}
-        self.moved = {k[:-13]: v for k, v in data.items() if k.endswith("_cam_to_world")
-                      and k != "cam_to_world"}
+        self.moved_poses = {k[:-13]: v for k, v in data.items()
+                            if k.endswith("_cam_to_world") and k != "cam_to_world"}
 
     def variant(self, name: str) -> Frame:
-        """A twin variant of this scene (side, grey, raised, shifted, tilted) with the model
-        that was used before the change (a moved camera's image with the stale model)."""
+        """A twin variant of this scene (side, grey) with the scene's camera model."""
         return Frame(image=self.images[name], camera=self.frame.camera)
 
-    def moved_model(self, name: str) -> Frame:
-        """A moved camera's image with its own, updated model."""
-        camera = self.frame.camera
-        return Frame(image=self.images[name],
-                     camera=CameraModel(K=camera.K, width=camera.width, height=camera.height,
-                                        cam_to_world=self.moved[name]))
+    def moved(self, name: str, matching: bool) -> Frame:
+        """A moved camera's image (raised, shifted, tilted), the table's landmarks in it, with
+        the stale model (as calibrated before the move) or the moved camera's own."""
+        stale = self.frame.camera
+        true = CameraModel(K=stale.K, width=stale.width, height=stale.height,
+                           cam_to_world=self.moved_poses[name], landmarks=LANDMARKS)
+        camera = true if matching else CameraModel(
+            K=stale.K, width=stale.width, height=stale.height, cam_to_world=stale.cam_to_world,
+            landmarks=LANDMARKS)
+        return Frame(image=draw_landmarks(self.images[name], true), camera=camera)
+
+
+# four 20 mm discs near the corners of the view, where no channel or rope is placed here
+LANDMARKS = np.array([[-0.40, 0.27, 0.02], [0.40, 0.27, 0.02], [0.40, -0.27, 0.02],
+                      [-0.40, -0.27, 0.02]])
+LANDMARK_RGB = (40, 70, 200)
+
+
+def draw_landmarks(image: np.ndarray, camera: CameraModel) -> np.ndarray:
+    """The camera's landmarks drawn flat on the table where the image shows table."""
+    out = image.copy()
+    marks = np.zeros(image.shape[:2], np.uint8)
+    for x, y, d in np.asarray(camera.landmarks, float):
+        t = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+        ring = np.column_stack([x + d / 2 * np.cos(t), y + d / 2 * np.sin(t)])
+        fill_prism(marks, [ring], camera, camera.table_z, 1, bottom=camera.table_z)
+    g = image.astype(int)
+    table = (g[..., 1] > g[..., 0] + 20) & (g[..., 1] > g[..., 2] + 20)
+    out[(marks > 0) & table] = LANDMARK_RGB
+    return out
 
 
 def _twin_signature() -> str:

@@ -32,6 +32,8 @@ class CameraModel:
     # colour thresholds measured for this camera (`bt-gasket calibrate-colours`): the fields of
     # perception's SegmentationParams, validated there; None: measured on every frame
     colours: dict[str, Any] | None = None
+    # fixed marks on the table the self-check looks for: (N,3) world x, y and diameter, m
+    landmarks: np.ndarray | None = None
 
     def world_to_pixel(self, points: np.ndarray) -> np.ndarray:
         """Project world points (N,3), or table points (N,2) at table_z, to pixels (N,2)."""

@@ -11,7 +11,9 @@ from bt_gasket.errors import PerceptionError
 from bt_gasket.geometry.camera import Frame
 from bt_gasket.perception.channel import CentrelineSource, ChannelDetection, detect_channel
 from bt_gasket.perception.colours import frame_colours
+from bt_gasket.perception.errors import CameraMismatch
 from bt_gasket.perception.gasket import MIN_VISIBLE, GasketDetection, detect_gasket
+from bt_gasket.perception.landmarks import LandmarkResidual, landmark_residuals
 from bt_gasket.perception.segmentation import (
     Method,
     SegmentationParams,
@@ -32,6 +34,7 @@ class SceneResult:
     gasket: GasketDetection | None = None
     error: PerceptionError | None = None
     errors: tuple[str, ...] = ()
+    landmarks: tuple[LandmarkResidual, ...] = ()  # the camera's fixed marks, when it has any
 
 
 def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
@@ -55,6 +58,13 @@ def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
         seg = segment(smooth(image, params), method, params)
     except PerceptionError as exc:
         return SceneResult(error=exc, errors=(str(exc),))
+    result.landmarks = tuple(landmark_residuals(seg, frame.camera))
+    moved = [r for r in result.landmarks if not r.ok]
+    if moved:
+        exc = CameraMismatch("the camera model does not fit this image: recalibrate ("
+                             + "; ".join(r.summary() for r in moved) + ")")
+        result.error, result.errors = exc, (str(exc),)
+        return result
     known = channel
     if what in ("both", "channel"):
         try:
