@@ -27,6 +27,7 @@ COMMANDS = (
     "replay",
     "perceive",
     "calibrate",
+    "calibrate-colours",
     "trials",
     "table",
     "bench",

@@ -52,6 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "paper's template skeleton")
     p.add_argument("--segmentation", metavar="YAML", help="HSV thresholds (SegmentationParams "
                    "fields) for a cell whose colours or lighting differ from the twin's")
+    p.add_argument("--tool-in-view", action="store_true", help="the gripper is in the image: "
+                   "it gets a colour class of its own, and a refusal names it")
     p.add_argument("--plan", metavar="JSON", help="an InsertionPlan (JSON) whose waypoints "
                    "the overlay shows")
     p.add_argument("--overlay", metavar="PNG", help="write the overlay image here")
@@ -82,6 +84,8 @@ def main(args: argparse.Namespace) -> int:
         if (w, h) != (frame.camera.width, frame.camera.height):
             raise ConfigError(f"{args.image} is {w}x{h} px but {args.camera} describes a "
                               f"{frame.camera.width}x{frame.camera.height} camera")
+    if args.tool_in_view:
+        frame.in_view = ("gripper",)
     plan = _read_plan(args.plan) if args.plan else None
     params = _read_segmentation(args.segmentation) if args.segmentation else None
     result = perceive_scene(frame, what=args.what, method=args.method,
@@ -101,6 +105,7 @@ def main(args: argparse.Namespace) -> int:
             "errors": list(result.errors),
             "codes": [getattr(e, "code", "perception_failed") for e in
                       ([result.error] if result.error else [])],
+            "camera_check": _camera_check(result),
         }
         print(json.dumps(doc))
     else:
@@ -110,10 +115,28 @@ def main(args: argparse.Namespace) -> int:
     return 1 if result.errors else 0
 
 
+def _camera_check(result: object) -> dict[str, object]:
+    """The self-check's residuals: the channel against its definition, and the landmarks."""
+    from dataclasses import asdict
+
+    from bt_gasket.perception import SceneResult
+
+    assert isinstance(result, SceneResult)
+    fit = None if result.channel is None or result.channel.fit is None else result.channel.fit
+    return {
+        "channel": None if fit is None else {**asdict(fit), "ok": fit.ok},
+        "landmarks": [{**asdict(r), "ok": r.ok} for r in result.landmarks],
+    }
+
+
 def _print_summary(result: object) -> None:
     from bt_gasket.perception import SceneResult
 
     assert isinstance(result, SceneResult)
+    if result.channel is not None and result.channel.fit is not None:
+        print(f"camera check: the channel measures {result.channel.fit.summary()}")
+    for mark in result.landmarks:
+        print(f"camera check: {mark.summary()}")
     if result.channel is not None:
         e = result.channel.estimate
         print(f"channel: {e.kind} at x={e.pose.x * 1000:.1f} mm y={e.pose.y * 1000:.1f} mm "

@@ -149,7 +149,8 @@ def _read_rows(p: Path) -> list[list[float]]:
 
 
 def save_camera(model: CameraModel, path: str | Path) -> None:
-    """Write camera.yaml: width, height, K, cam_to_world, homography (or null), table_z."""
+    """Write camera.yaml: width, height, K, cam_to_world, homography (or null), table_z, and
+    the colour thresholds and landmarks when the model has them."""
     data = {
         "width": int(model.width),
         "height": int(model.height),
@@ -159,6 +160,12 @@ def save_camera(model: CameraModel, path: str | Path) -> None:
         else np.asarray(model.homography, float).tolist(),
         "table_z": float(model.table_z),
     }
+    if model.colours is not None:
+        data["colours"] = {k: list(v) if isinstance(v, tuple) else v
+                           for k, v in model.colours.items()}
+    if model.landmarks is not None:
+        data["landmarks"] = [{"x": float(x), "y": float(y), "diameter": float(d)}
+                             for x, y, d in np.atleast_2d(model.landmarks)]
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
 
 
@@ -213,4 +220,46 @@ def load_camera(path: str | Path) -> CameraModel:
         if arr is not None and not np.linalg.cond(arr) < 1e12:
             raise ConfigError(f"{p}: {key} is singular (not invertible); recalibrate")
     return CameraModel(K=K, width=width, height=height, cam_to_world=cam_to_world,
-                       homography=homography, table_z=table_z)
+                       homography=homography, table_z=table_z,
+                       colours=_colours(p, data.get("colours")),
+                       landmarks=_landmarks(p, data.get("landmarks")))
+
+
+def _colours(p: Path, value: object) -> dict[str, object] | None:
+    """camera.yaml's `colours` (SegmentationParams fields, from calibrate-colours), checked."""
+    if value is None:
+        return None
+    from pydantic import ValidationError
+
+    from bt_gasket.perception.segmentation import SegmentationParams
+
+    if not isinstance(value, dict):
+        raise ConfigError(f"{p}: colours must be a mapping of threshold names to values")
+    try:
+        SegmentationParams.model_validate(value)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(x) for x in first["loc"])
+        raise ConfigError(f"{p}: colours.{where}: {first['msg']} (fields: "
+                          f"{', '.join(SegmentationParams.model_fields)})") from None
+    return dict(value)
+
+
+def _landmarks(p: Path, value: object) -> np.ndarray | None:
+    """camera.yaml's `landmarks`: a list of {x, y, diameter} in metres."""
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value:
+        raise ConfigError(f"{p}: landmarks must be a list of {{x, y, diameter}} (metres)")
+    rows = []
+    for i, item in enumerate(value):
+        try:
+            row = [float(item["x"]), float(item["y"]), float(item.get("diameter", 0.02))]
+        except (TypeError, KeyError, ValueError, AttributeError):
+            raise ConfigError(f"{p}: landmarks[{i}] must be {{x, y, diameter}} in metres, got "
+                              f"{item!r}") from None
+        if not all(math.isfinite(v) for v in row) or not 0.003 <= row[2] <= 0.2:
+            raise ConfigError(f"{p}: landmarks[{i}]: x and y must be finite and the diameter "
+                              f"3-200 mm, got {row}")
+        rows.append(row)
+    return np.array(rows)
