@@ -216,9 +216,16 @@ def test_bench_perception_reports_every_figure(tmp_path: Path, monkeypatch: pyte
     assert clean["scenes"] == 3 and clean["classification_accuracy"] == 1.0
     assert clean["position_error_mm_max"] < 3.0 and clean["gasket_error_mm_mean"] < 3.0
     for condition in ("noise_sigma8", "brightness_+25%", "brightness_-25%", "distractor",
-                      "dark_object_touching",
-                      "gripper_in_view"):
+                      "dark_object_touching", "gripper_in_view", "jpeg40", "photo_like",
+                      "side_light", "grey_channel"):
         assert figures["hsv"][condition]["all"]["gasket_wrong_answers"] == 0
+        assert figures["hsv"][condition]["all"]["channel_wrong_answers"] == 0
+    for move in ("raised", "shifted", "tilted"):
+        stale = figures["hsv"][f"camera_{move}_stale_model"]["all"]
+        assert stale["channel_found"] == 0.0 and stale["refusals"]["camera_mismatch"] == 3
+        assert "camera_mismatch" not in figures["hsv"][f"camera_{move}_matching_model"][
+            "all"].get("refusals", {})
+    assert set(figures["shapes"]) >= {"clean", "jpeg40", "camera_tilted_stale_model"}
     assert figures["edges"]["clean"]["all"]["scenes"] == 3
     assert figures["ms_per_frame"]["cpu_mean"] > 0
     assert any((tmp_path / "results" / "perception_cache").rglob("*.npz"))

@@ -5,12 +5,22 @@ paper's pose range (anywhere reachable, yaw within +-45 degrees; the twin draws 
 perceived clean and under the issue's degradations: image noise (sigma 8), brightness +-25%,
 a distractor object composited on the table, and the gripper in view (moved over the gasket
 in the twin, then rendered); and, harder than the issue asks, a black box pressed against
-the channel body, dark on dark. The default HSV path is compared with the paper's Canny edge
-path, and the default model centreline with the paper's template skeleton, on the clean set.
+the channel body, dark on dark. Then the conditions of a real camera: JPEG at quality 40;
+photo-like (blur, noise, a warm white balance, vignetting, 80 % size with the camera model
+scaled, JPEG 40); a low side light and a grey channel (both rendered by the twin); and the
+overhead camera raised or lowered 10 cm, shifted 5 cm or tilted 1-3 degrees (rendered from
+the moved camera, with four landmark discs on the table), perceived once with the stale
+model (it must be refused) and once with the moved camera's own (it must not). With no
+thresholds given, perception measures its colours on each frame. The default HSV path is
+compared with the paper's Canny edge path, and the default model centreline with the
+paper's template skeleton, on the clean set. A wrong answer is a returned channel of the
+wrong kind or more than 3 mm or 1 degree off, or a returned gasket more than 3 mm off (mean)
+or with an end more than 15 mm off.
 `--channel NAME|FILE` (repeatable) benches those channels instead of the built-in three.
-`shapes` reports the same figures on channels generated from random definitions (open paths
-of mixed arcs, closed polygons of 3-6 filleted sides), registered beside the built-ins so
-classification chooses among all of them; -n // 10 scenes each (at least 1), not cached.
+`shapes` reports the same figures, per condition and shape, on channels generated from random
+definitions (open paths of mixed arcs, closed polygons of 3-6 filleted sides), registered
+beside the built-ins so classification chooses among all of them; -n // 10 scenes each (at
+least 1), not cached.
 
 Renders are cached under results/perception_cache/ (keyed by the twin's source), so a rerun
 costs perception only. Timing is wall and CPU time of one `perceive_scene` (channel and
@@ -41,6 +51,8 @@ GOALS = {"classification": 1.0, "position_mm": 3.0, "yaw_deg": 1.0, "gasket_mean
          "ms_per_frame": 30.0}
 WRONG_GASKET_MM = 3.0  # a returned gasket whose mean error exceeds this is a wrong answer
 WRONG_END_MM = 15.0
+WRONG_CHANNEL_MM = 3.0  # a returned channel this far off (or turned this far) is wrong
+WRONG_CHANNEL_DEG = 1.0
 DISTRACTOR_COLOURS = ((18, 18, 20), (190, 35, 30), (35, 70, 190), (225, 200, 40))
 
 
@@ -81,7 +93,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     figures["edges"] = {"clean": _evaluate(scenes, conditions["clean"], None, method="edges")}
     figures["skeleton_centreline"] = {
         "clean": _evaluate(scenes, conditions["clean"], None, centreline="skeleton")}
-    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed))
+    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed), conditions)
     wall = np.array([t[0] for t in timings])
     cpu = np.array([t[1] for t in timings])
     figures["ms_per_frame"] = {
@@ -174,8 +186,9 @@ SHAPES = (("gen_open_a", False, 0), ("gen_open_b", False, 0), ("gen_tri", True, 
           ("gen_quad", True, 4), ("gen_penta", True, 5), ("gen_hexa", True, 6))
 
 
-def _shapes(n: int, seed: int) -> dict[str, Any]:
-    """The clean figures per generated shape (definitions drawn from the seed)."""
+def _shapes(n: int, seed: int,
+            conditions: dict[str, Callable[[Scene], Frame]] | None = None) -> dict[str, Any]:
+    """The figures per condition and generated shape (definitions drawn from the seed)."""
     from bt_gasket.geometry import channel_registry
     from bt_gasket.geometry.channel_files import random_channel
 
@@ -187,7 +200,8 @@ def _shapes(n: int, seed: int) -> dict[str, Any]:
         names.append(name)
     try:
         scenes, _ = _scenes(n, seed, names, cache=False)
-        return _evaluate(scenes, lambda s: s.frame, None)
+        return {name: _evaluate(scenes, make, None)
+                for name, make in (conditions or {"clean": lambda s: s.frame}).items()}
     finally:
         for name in names:
             channel_registry.unregister(name)
@@ -444,6 +458,7 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
     if result.channel is not None:
         est = result.channel.estimate
         row["kind_ok"] = est.kind == scene.kind
+        row["position_mm"], row["yaw_deg"] = math.inf, math.inf
         if row["kind_ok"]:
             period = math.pi if template_of(scene.kind).half_turn_symmetric else 2 * math.pi
             row["position_mm"] = 1000 * math.hypot(est.pose.x - scene.pose.x,
@@ -455,6 +470,9 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
                 line = np.vstack([line, line[:1]])
             d = 1000 * _distance_to(est.centreline, line)
             row["centreline_mean_mm"], row["centreline_max_mm"] = float(d.mean()), float(d.max())
+        # a returned channel of the wrong kind, or off the goals, is a wrong answer
+        row["channel_wrong"] = not row["kind_ok"] or row["position_mm"] > WRONG_CHANNEL_MM \
+            or row["yaw_deg"] > WRONG_CHANNEL_DEG
     vertices = scene.gripper_vertices if frame is scene.gripper_frame else scene.vertices
     if result.gasket is not None:
         g = result.gasket.estimate
@@ -477,11 +495,14 @@ def _summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(rows)
 
     def values(key: str) -> np.ndarray:
-        return np.array([r[key] for r in rows if key in r], dtype=float)
+        return np.array([r[key] for r in rows if key in r and math.isfinite(r[key])],
+                        dtype=float)
 
     out: dict[str, Any] = {"scenes": n}
     out["classification_accuracy"] = _r(sum(bool(r.get("kind_ok")) for r in rows) / max(n, 1))
+    out["channel_found"] = _r(sum("kind_ok" in r for r in rows) / max(n, 1))
     out["channel_wrong_kind"] = sum(r.get("kind_ok") is False for r in rows)
+    out["channel_wrong_answers"] = sum(bool(r.get("channel_wrong")) for r in rows)
     for key, unit in (("position", "mm"), ("yaw", "deg")):
         v = values(f"{key}_{unit}")
         if len(v):
