@@ -52,6 +52,9 @@ from bt_gasket.perception.templates import Template, registered_templates
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
+# a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
+# no template is that channel seen through a wrong camera model, not a channel unknown
+SCALED = 0.05
 
 
 @dataclass
@@ -197,6 +200,13 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     assert best is not None
     score, template, pose, cand = best
     if score < min_score:
+        size = cand.box.length / template.length
+        if abs(math.log(size)) > SCALED and abs(math.log(cand.box.aspect / template.aspect)) \
+                < SCALED:
+            raise CameraMismatch(
+                f"the camera model does not fit this image: recalibrate (the dark region has "
+                f"the {template.kind} channel's shape at {size:.0%} of its size; overlap "
+                f"{score:.2f})")
         raise ChannelNotFound(
             f"no channel matched a template: best was {template.kind} with overlap "
             f"{score:.2f} (need {min_score:.2f})")
