@@ -34,9 +34,9 @@ class Perceive(Skill):
         centreline: Literal["model", "skeleton"] = Field(
             "model", description="channel centreline: the definition at the fitted pose, or "
             "the paper's skeleton of the aligned template")
-        segmentation: SegmentationParams = Field(
-            default_factory=SegmentationParams, description="HSV thresholds (defaults suit "
-            "the twin; set them for a real cell's lighting)")
+        segmentation: SegmentationParams | None = Field(
+            None, description="HSV thresholds; default: the camera's (camera.yaml colours, "
+            "from calibrate-colours), else measured on each frame")
         min_visible: float = Field(0.85, gt=0.0, le=1.0, description="share of the gasket's "
                                    "length that must be seen; below 0.85 a gasket running out "
                                    "of the image is accepted too (its end there is the edge)")

@@ -332,8 +332,9 @@ def jpeg(image: np.ndarray, quality: int) -> np.ndarray:
     """The image after a JPEG round trip at this quality (4:2:0 chroma, as cameras send)."""
     ok, data = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
                             [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    assert ok
-    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    decoded = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    assert ok and decoded is not None
+    return np.asarray(cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB), np.uint8)
 
 
 WARM_GAINS = (1.12, 1.0, 0.80)  # R, G, B: a tungsten-ish white balance
@@ -344,7 +345,7 @@ def photo_like(frame: Frame, rng: np.random.Generator, scale: float = 0.8) -> Fr
     """A render made to look like a photo: blur, noise, warm white balance, vignetting,
     resized to 80 % (the camera model scaled with it), then JPEG at quality 40."""
     img = cv2.GaussianBlur(frame.image, (0, 0), 1.0).astype(np.float32)
-    img += rng.normal(0.0, 4.0, img.shape).astype(np.float32)
+    img += np.asarray(rng.normal(0.0, 4.0, img.shape), np.float32)
     img *= np.asarray(WARM_GAINS, np.float32)
     h, w = img.shape[:2]
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)

@@ -61,9 +61,9 @@ def perceive_scene(frame: Frame, what: What = "both", *, method: Method = "hsv",
     result.landmarks = tuple(landmark_residuals(seg, frame.camera))
     moved = [r for r in result.landmarks if not r.ok]
     if moved:
-        exc = CameraMismatch("the camera model does not fit this image: recalibrate ("
-                             + "; ".join(r.summary() for r in moved) + ")")
-        result.error, result.errors = exc, (str(exc),)
+        mismatch = CameraMismatch("the camera model does not fit this image: recalibrate ("
+                                  + "; ".join(r.summary() for r in moved) + ")")
+        result.error, result.errors = mismatch, (str(mismatch),)
         return result
     known = channel
     if what in ("both", "channel"):
