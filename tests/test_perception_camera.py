@@ -171,3 +171,19 @@ def test_photo_like_scales_the_camera_model_with_the_image(scenes) -> None:
     assert np.allclose((after + 0.5), (before + 0.5) * 0.8, atol=1e-6)
     assert math.isclose(frame.camera.metres_per_pixel,
                         scene.frame.camera.metres_per_pixel / 0.8, rel_tol=1e-3)
+
+
+def test_the_example_camera_yaml_is_the_twins_overhead_camera(scenes) -> None:
+    example = load_camera(Path(__file__).resolve().parent.parent / "examples" / "camera.yaml")
+    twin = scenes[0].frame.camera
+    assert np.allclose(example.K, twin.K, atol=1e-3)
+    assert np.allclose(example.cam_to_world, twin.cam_to_world, atol=1e-4)
+    assert example.landmarks is not None and np.allclose(example.landmarks, bench.LANDMARKS)
+    scene = scenes[2]
+    moved = scene.moved("shifted", matching=False)
+    frame = Frame(image=moved.image, camera=example)  # its colours, its landmarks
+    result = perceive_scene(frame)
+    assert result.error is not None and result.error.code == "camera_mismatch"
+    still = Frame(image=bench.draw_landmarks(scene.frame.image, example), camera=example)
+    ok = perceive_scene(still)
+    assert ok.channel is not None and all(r.ok for r in ok.landmarks), ok.errors
