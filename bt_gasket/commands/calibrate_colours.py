@@ -53,14 +53,14 @@ def main(args: argparse.Namespace) -> int:
     params = report.params
     seg = segment(smooth(image, params), "hsv", params)
     thresholds = params.model_dump(mode="json")
-    if camera is not None:
-        camera.colours = thresholds
-        save_camera(camera, args.output)
-    else:
-        try:
+    try:
+        if camera is not None:
+            camera.colours = thresholds
+            save_camera(camera, args.output)
+        else:
             Path(args.output).write_text(yaml.safe_dump(thresholds, sort_keys=False))
-        except OSError as exc:
-            raise ConfigError(f"{args.output}: cannot write ({exc.strerror})") from None
+    except OSError as exc:
+        raise ConfigError(f"{args.output}: cannot write ({exc.strerror})") from None
     figures = {
         "thresholds": thresholds,
         "table_hue": report.table_hue, "table_s": report.table_s, "table_v": report.table_v,
