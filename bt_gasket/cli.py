@@ -28,6 +28,7 @@ COMMANDS = (
     "perceive",
     "calibrate",
     "calibrate-rope",
+    "calibrate-colours",
     "trials",
     "table",
     "bench",

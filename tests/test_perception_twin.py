@@ -97,10 +97,14 @@ def test_the_gripper_over_the_gasket_is_reported_as_occlusion() -> None:
             if handle.poll()[0] != Status.RUNNING:
                 break
         frame = tw.capture("overhead")
+    frame.in_view = ("gripper",)  # the caller moved the tool there, so it says so
     result = perceive_scene(frame)
     assert result.channel is not None and result.channel.estimate.kind == "straight"
     assert result.gasket is None
-    assert result.error.code == "gasket_occluded" and "gripper" in str(result.error)
+    assert result.error.code == "gasket_occluded" and "the gripper" in str(result.error)
+    frame.in_view = ()  # nobody said a tool is in view: the occluder is not guessed
+    unknown = perceive_scene(frame)
+    assert unknown.error.code == "gasket_occluded" and "gripper" not in str(unknown.error)
 
 
 def test_perceive_skill_writes_the_blackboard_in_a_tree(tmp_path: Path) -> None:
@@ -214,9 +218,16 @@ def test_bench_perception_reports_every_figure(tmp_path: Path, monkeypatch: pyte
     assert clean["scenes"] == 3 and clean["classification_accuracy"] == 1.0
     assert clean["position_error_mm_max"] < 3.0 and clean["gasket_error_mm_mean"] < 3.0
     for condition in ("noise_sigma8", "brightness_+25%", "brightness_-25%", "distractor",
-                      "dark_object_touching",
-                      "gripper_in_view"):
+                      "dark_object_touching", "gripper_in_view", "jpeg40", "photo_like",
+                      "side_light", "grey_channel"):
         assert figures["hsv"][condition]["all"]["gasket_wrong_answers"] == 0
+        assert figures["hsv"][condition]["all"]["channel_wrong_answers"] == 0
+    for move in ("raised", "shifted", "tilted"):
+        stale = figures["hsv"][f"camera_{move}_stale_model"]["all"]
+        assert stale["channel_found"] == 0.0 and stale["refusals"]["camera_mismatch"] == 3
+        assert "camera_mismatch" not in figures["hsv"][f"camera_{move}_matching_model"][
+            "all"].get("refusals", {})
+    assert set(figures["shapes"]) >= {"clean", "jpeg40", "camera_tilted_stale_model"}
     assert figures["edges"]["clean"]["all"]["scenes"] == 3
     assert figures["ms_per_frame"]["cpu_mean"] > 0
     assert any((tmp_path / "results" / "perception_cache").rglob("*.npz"))

@@ -5,12 +5,22 @@ paper's pose range (anywhere reachable, yaw within +-45 degrees; the twin draws 
 perceived clean and under the issue's degradations: image noise (sigma 8), brightness +-25%,
 a distractor object composited on the table, and the gripper in view (moved over the gasket
 in the twin, then rendered); and, harder than the issue asks, a black box pressed against
-the channel body, dark on dark. The default HSV path is compared with the paper's Canny edge
-path, and the default model centreline with the paper's template skeleton, on the clean set.
+the channel body, dark on dark. Then the conditions of a real camera: JPEG at quality 40;
+photo-like (blur, noise, a warm white balance, vignetting, 80 % size with the camera model
+scaled, JPEG 40); a low side light and a grey channel (both rendered by the twin); and the
+overhead camera raised or lowered 10 cm, shifted 5 cm or tilted 1-3 degrees (rendered from
+the moved camera, with four landmark discs on the table), perceived once with the stale
+model (it must be refused) and once with the moved camera's own (it must not). With no
+thresholds given, perception measures its colours on each frame. The default HSV path is
+compared with the paper's Canny edge path, and the default model centreline with the
+paper's template skeleton, on the clean set. A wrong answer is a returned channel of the
+wrong kind or more than 3 mm or 1 degree off, or a returned gasket more than 3 mm off (mean)
+or with an end more than 15 mm off.
 `--channel NAME|FILE` (repeatable) benches those channels instead of the built-in three.
-`shapes` reports the same figures on channels generated from random definitions (open paths
-of mixed arcs, closed polygons of 3-6 filleted sides), registered beside the built-ins so
-classification chooses among all of them; -n // 10 scenes each (at least 1), not cached.
+`shapes` reports the same figures, per condition and shape, on channels generated from random
+definitions (open paths of mixed arcs, closed polygons of 3-6 filleted sides), registered
+beside the built-ins so classification chooses among all of them; -n // 10 scenes each (at
+least 1), not cached.
 
 Renders are cached under results/perception_cache/ (keyed by the twin's source), so a rerun
 costs perception only. Timing is wall and CPU time of one `perceive_scene` (channel and
@@ -41,6 +51,8 @@ GOALS = {"classification": 1.0, "position_mm": 3.0, "yaw_deg": 1.0, "gasket_mean
          "ms_per_frame": 30.0}
 WRONG_GASKET_MM = 3.0  # a returned gasket whose mean error exceeds this is a wrong answer
 WRONG_END_MM = 15.0
+WRONG_CHANNEL_MM = 3.0  # a returned channel this far off (or turned this far) is wrong
+WRONG_CHANNEL_DEG = 1.0
 DISTRACTOR_COLOURS = ((18, 18, 20), (190, 35, 30), (35, 70, 190), (225, 200, 40))
 
 
@@ -56,6 +68,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "distractor": lambda s: _distractor(s, rng),
         "dark_object_touching": lambda s: _touching(s, rng),
         "gripper_in_view": lambda s: s.gripper_frame,
+        "jpeg40": lambda s: _with_image(s.frame, jpeg(s.frame.image, 40)),
+        "photo_like": lambda s: photo_like(s.frame, rng),
+        "side_light": lambda s: s.variant("side"),
+        "grey_channel": lambda s: s.variant("grey"),
+        "camera_raised_stale_model": lambda s: s.moved("raised", False),
+        "camera_shifted_stale_model": lambda s: s.moved("shifted", False),
+        "camera_tilted_stale_model": lambda s: s.moved("tilted", False),
+        "camera_raised_matching_model": lambda s: s.moved("raised", True),
+        "camera_shifted_matching_model": lambda s: s.moved("shifted", True),
+        "camera_tilted_matching_model": lambda s: s.moved("tilted", True),
     }
     figures: dict[str, Any] = {
         "scenes_per_channel": n,
@@ -71,7 +93,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     figures["edges"] = {"clean": _evaluate(scenes, conditions["clean"], None, method="edges")}
     figures["skeleton_centreline"] = {
         "clean": _evaluate(scenes, conditions["clean"], None, centreline="skeleton")}
-    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed))
+    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed), conditions)
     wall = np.array([t[0] for t in timings])
     cpu = np.array([t[1] for t in timings])
     figures["ms_per_frame"] = {
@@ -94,10 +116,50 @@ class Scene:
                              height=int(data["image"].shape[0]),
                              cam_to_world=data["cam_to_world"])
         self.frame = Frame(image=data["image"], camera=camera)
-        self.gripper_frame = Frame(image=data["gripper_image"], camera=camera)
+        # the twin moved its tool over the rope: the capturer knows it is in view
+        self.gripper_frame = Frame(image=data["gripper_image"], camera=camera,
+                                   in_view=("gripper",))
         self.vertices = data["vertices"][:, :2]
         self.gripper_vertices = data["gripper_vertices"][:, :2]
         self.pose = Pose2D(*(float(v) for v in data["pose"]))
+        self.images = {k[:-6]: v for k, v in data.items() if k.endswith("_image")}
+        self.moved_poses = {k[:-13]: v for k, v in data.items()
+                            if k.endswith("_cam_to_world") and k != "cam_to_world"}
+
+    def variant(self, name: str) -> Frame:
+        """A twin variant of this scene (side, grey) with the scene's camera model."""
+        return Frame(image=self.images[name], camera=self.frame.camera)
+
+    def moved(self, name: str, matching: bool) -> Frame:
+        """A moved camera's image (raised, shifted, tilted), the table's landmarks in it, with
+        the stale model (as calibrated before the move) or the moved camera's own."""
+        stale = self.frame.camera
+        true = CameraModel(K=stale.K, width=stale.width, height=stale.height,
+                           cam_to_world=self.moved_poses[name], landmarks=LANDMARKS)
+        camera = true if matching else CameraModel(
+            K=stale.K, width=stale.width, height=stale.height, cam_to_world=stale.cam_to_world,
+            landmarks=LANDMARKS)
+        return Frame(image=draw_landmarks(self.images[name], true), camera=camera)
+
+
+# four 20 mm discs near the corners of the view, where no channel or rope is placed here
+LANDMARKS = np.array([[-0.40, 0.27, 0.02], [0.40, 0.27, 0.02], [0.40, -0.27, 0.02],
+                      [-0.40, -0.27, 0.02]])
+LANDMARK_RGB = (40, 70, 200)
+
+
+def draw_landmarks(image: np.ndarray, camera: CameraModel) -> np.ndarray:
+    """The camera's landmarks drawn flat on the table where the image shows table."""
+    out = image.copy()
+    marks = np.zeros(image.shape[:2], np.uint8)
+    for x, y, d in np.asarray(camera.landmarks, float):
+        t = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+        ring = np.column_stack([x + d / 2 * np.cos(t), y + d / 2 * np.sin(t)])
+        fill_prism(marks, [ring], camera, camera.table_z, 1, bottom=camera.table_z)
+    g = image.astype(int)
+    table = (g[..., 1] > g[..., 0] + 20) & (g[..., 1] > g[..., 2] + 20)
+    out[(marks > 0) & table] = LANDMARK_RGB
+    return out
 
 
 def _twin_signature() -> str:
@@ -124,8 +186,9 @@ SHAPES = (("gen_open_a", False, 0), ("gen_open_b", False, 0), ("gen_tri", True, 
           ("gen_quad", True, 4), ("gen_penta", True, 5), ("gen_hexa", True, 6))
 
 
-def _shapes(n: int, seed: int) -> dict[str, Any]:
-    """The clean figures per generated shape (definitions drawn from the seed)."""
+def _shapes(n: int, seed: int,
+            conditions: dict[str, Callable[[Scene], Frame]] | None = None) -> dict[str, Any]:
+    """The figures per condition and generated shape (definitions drawn from the seed)."""
     from bt_gasket.geometry import channel_registry
     from bt_gasket.geometry.channel_files import random_channel
 
@@ -137,7 +200,8 @@ def _shapes(n: int, seed: int) -> dict[str, Any]:
         names.append(name)
     try:
         scenes, _ = _scenes(n, seed, names, cache=False)
-        return _evaluate(scenes, lambda s: s.frame, None)
+        return {name: _evaluate(scenes, make, None)
+                for name, make in (conditions or {"clean": lambda s: s.frame}).items()}
     finally:
         for name in names:
             channel_registry.unregister(name)
@@ -156,7 +220,7 @@ def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_K
         s = seed + 100_000 * k
         got = 0
         while got < n:
-            path = folder / f"{kind}_{s}.npz"
+            path = folder / f"{kind}_{s}_v{RENDER_VERSION}.npz"
             if keep and path.exists():
                 data = dict(np.load(path))
             else:
@@ -174,6 +238,11 @@ def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_K
     return out, skipped
 
 
+RENDER_VERSION = 2  # bump when _render returns more images (old cache files lack them)
+SIDE_LIGHT_DIR = (0.85, 0.25, -0.45)  # a low sun from +x: one flank of the rope in shade
+GREY_CHANNEL_RGBA = (0.40, 0.40, 0.41, 1.0)  # renders at V about 120 (the defaults expect < 95)
+
+
 def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     from bt_gasket.backends.base import MoveTo, Pose, Status
     from bt_gasket.backends.mujoco import MujocoBackend
@@ -181,6 +250,7 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     with MujocoBackend(kind, seed) as twin:
         frame, truth = twin.capture("overhead"), twin.truth()
         rng = np.random.default_rng(seed)
+        extra = _variants(twin, rng)
         v = truth.vertices[int(rng.integers(len(truth.vertices) // 4,
                                             3 * len(truth.vertices) // 4))]
         handle = twin.start(MoveTo(Pose(float(v[0]), float(v[1]), 0.04,
@@ -194,8 +264,61 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
     return {
         "image": frame.image, "K": frame.camera.K, "cam_to_world": frame.camera.cam_to_world,
         "vertices": truth.vertices, "pose": np.array([truth.pose.x, truth.pose.y, truth.pose.yaw]),
-        "gripper_image": gripper.image, "gripper_vertices": after.vertices,
+        "gripper_image": gripper.image, "gripper_vertices": after.vertices, **extra,
     }
+
+
+def _variants(twin: Any, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """The same scene under a side light, with a grey channel, and from moved cameras.
+
+    Each changes the twin's model in place (light direction, material colour, camera pose)
+    and puts it back after rendering; the moved camera's own model comes with its image.
+    """
+    import mujoco
+
+    model = twin.physics.model
+    out: dict[str, np.ndarray] = {}
+    sun = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, "sun")
+    saved = (model.light_dir[sun].copy(), model.light_diffuse[sun].copy(),
+             model.vis.headlight.diffuse.copy())
+    model.light_dir[sun] = np.asarray(SIDE_LIGHT_DIR) / np.linalg.norm(SIDE_LIGHT_DIR)
+    model.light_diffuse[sun] = (0.75, 0.75, 0.75)
+    model.vis.headlight.diffuse[:] = (0.08, 0.08, 0.08)
+    out["side_image"] = twin.capture("overhead").image
+    model.light_dir[sun], model.light_diffuse[sun], model.vis.headlight.diffuse[:] = saved
+    mat = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, "channel")
+    rgba = model.mat_rgba[mat].copy()
+    model.mat_rgba[mat] = GREY_CHANNEL_RGBA
+    out["grey_image"] = twin.capture("overhead").image
+    model.mat_rgba[mat] = rgba
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
+    pos, quat = model.cam_pos[cam].copy(), model.cam_quat[cam].copy()
+    heading = float(rng.uniform(-math.pi, math.pi))
+    tilt = math.radians(float(rng.uniform(1.0, 3.0)))
+    moves = {
+        "raised": (pos + np.array([0.0, 0.0, 0.10 if rng.random() < 0.5 else -0.10]), quat),
+        "shifted": (pos + 0.05 * np.array([math.cos(heading), math.sin(heading), 0.0]), quat),
+        "tilted": (pos, _tilted(quat, heading, tilt)),
+    }
+    for name, (p, q) in moves.items():
+        model.cam_pos[cam], model.cam_quat[cam] = p, q
+        moved = twin.capture("overhead")
+        out[f"{name}_image"] = moved.image
+        out[f"{name}_cam_to_world"] = moved.camera.cam_to_world
+    model.cam_pos[cam], model.cam_quat[cam] = pos, quat
+    return out
+
+
+def _tilted(quat: np.ndarray, heading: float, angle: float) -> np.ndarray:
+    """The camera quaternion turned by `angle` about the horizontal axis at `heading`."""
+    import mujoco
+
+    axis = np.array([math.cos(heading), math.sin(heading), 0.0])
+    turn = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(turn, axis, angle)
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, turn, np.asarray(quat, float))
+    return out
 
 
 # --- degradations ---------------------------------------------------------------------------
@@ -203,6 +326,42 @@ def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
 
 def _with_image(frame: Frame, image: np.ndarray) -> Frame:
     return Frame(image=image, camera=frame.camera)
+
+
+def jpeg(image: np.ndarray, quality: int) -> np.ndarray:
+    """The image after a JPEG round trip at this quality (4:2:0 chroma, as cameras send)."""
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
+                            [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    decoded = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    assert ok and decoded is not None
+    return np.asarray(cv2.cvtColor(decoded, cv2.COLOR_BGR2RGB), np.uint8)
+
+
+WARM_GAINS = (1.12, 1.0, 0.80)  # R, G, B: a tungsten-ish white balance
+VIGNETTE_CORNER = 0.65  # brightness at the image corners, relative to the centre
+
+
+def photo_like(frame: Frame, rng: np.random.Generator, scale: float = 0.8) -> Frame:
+    """A render made to look like a photo: blur, noise, warm white balance, vignetting,
+    resized to 80 % (the camera model scaled with it), then JPEG at quality 40."""
+    img = cv2.GaussianBlur(frame.image, (0, 0), 1.0).astype(np.float32)
+    img += np.asarray(rng.normal(0.0, 4.0, img.shape), np.float32)
+    img *= np.asarray(WARM_GAINS, np.float32)
+    h, w = img.shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    r2 = ((xx - w / 2) ** 2 + (yy - h / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    img *= (1.0 - (1.0 - VIGNETTE_CORNER) * r2)[..., None]
+    img8 = np.clip(img, 0, 255).astype(np.uint8)
+    nw, nh = round(w * scale), round(h * scale)
+    small = cv2.resize(img8, (nw, nh), interpolation=cv2.INTER_AREA)
+    cam = frame.camera
+    K = np.asarray(cam.K, float).copy()
+    K[0, 0] *= nw / w
+    K[1, 1] *= nh / h
+    K[0, 2] = (K[0, 2] + 0.5) * nw / w - 0.5  # pixel centres at i + 0.5 scale about 0
+    K[1, 2] = (K[1, 2] + 0.5) * nh / h - 0.5
+    camera = CameraModel(K=K, width=nw, height=nh, cam_to_world=cam.cam_to_world)
+    return Frame(image=jpeg(small, 40), camera=camera)
 
 
 def _noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
@@ -300,6 +459,7 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
     if result.channel is not None:
         est = result.channel.estimate
         row["kind_ok"] = est.kind == scene.kind
+        row["position_mm"], row["yaw_deg"] = math.inf, math.inf
         if row["kind_ok"]:
             period = math.pi if template_of(scene.kind).half_turn_symmetric else 2 * math.pi
             row["position_mm"] = 1000 * math.hypot(est.pose.x - scene.pose.x,
@@ -311,6 +471,9 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
                 line = np.vstack([line, line[:1]])
             d = 1000 * _distance_to(est.centreline, line)
             row["centreline_mean_mm"], row["centreline_max_mm"] = float(d.mean()), float(d.max())
+        # a returned channel of the wrong kind, or off the goals, is a wrong answer
+        row["channel_wrong"] = not row["kind_ok"] or row["position_mm"] > WRONG_CHANNEL_MM \
+            or row["yaw_deg"] > WRONG_CHANNEL_DEG
     vertices = scene.gripper_vertices if frame is scene.gripper_frame else scene.vertices
     if result.gasket is not None:
         g = result.gasket.estimate
@@ -333,11 +496,14 @@ def _summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(rows)
 
     def values(key: str) -> np.ndarray:
-        return np.array([r[key] for r in rows if key in r], dtype=float)
+        return np.array([r[key] for r in rows if key in r and math.isfinite(r[key])],
+                        dtype=float)
 
     out: dict[str, Any] = {"scenes": n}
     out["classification_accuracy"] = _r(sum(bool(r.get("kind_ok")) for r in rows) / max(n, 1))
+    out["channel_found"] = _r(sum("kind_ok" in r for r in rows) / max(n, 1))
     out["channel_wrong_kind"] = sum(r.get("kind_ok") is False for r in rows)
+    out["channel_wrong_answers"] = sum(bool(r.get("channel_wrong")) for r in rows)
     for key, unit in (("position", "mm"), ("yaw", "deg")):
         v = values(f"{key}_{unit}")
         if len(v):
