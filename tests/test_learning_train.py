@@ -121,3 +121,54 @@ def test_train_policy_command_and_its_errors(tmp_path: Path,
         assert message in err and len(err.strip().splitlines()) == 1
     assert main(["train-policy", str(tmp_path / "none"), "-o", str(out)]) == 2
     assert "not a LeRobot dataset" in capsys.readouterr().err
+
+
+def test_sampling_with_the_film_table_is_the_per_step_u_net() -> None:
+    """DDIM with every block's FiLM computed once per call gives the actions of running the
+    whole U-Net at each step (the cache changes the cost, not the result)."""
+    from bt_gasket.learning.policy import DiffusionPolicy, PolicyConfig
+
+    span = {"min": [-1.0] * 6, "max": [1.0] * 6}
+    stats = {"observation.state": span, "observation.environment_state":
+             {"min": [-1.0] * 20, "max": [1.0] * 20}, "action": {"min": [-2.0] * 5,
+                                                                 "max": [2.0] * 5}}
+    torch.manual_seed(0)
+    model = DiffusionPolicy(PolicyConfig(obs="lowdim", down_dims=(8, 16)), stats).eval()
+    for p in model.unet.parameters():  # untrained FiLM is near identity: make it matter
+        p.data.normal_(0, 0.3)
+    batch = {"state": torch.randn(3, 2, 6), "env": torch.randn(3, 2, 20)}
+    fast = model.sample(batch, torch.Generator().manual_seed(5))
+    x = torch.randn((3, 16, 5), generator=torch.Generator().manual_seed(5))
+    cond = model.condition(batch)
+    with torch.no_grad():
+        for k in model.schedule.timesteps(10):
+            eps = model.unet(x, torch.full((3,), k), cond)
+            x = model.schedule.ddim_step(eps, k, x, 10)
+    torch.testing.assert_close(fast, model.norm_action.inverse(x))
+    assert float((fast[0] - fast[1]).abs().max()) > 1e-3  # rows see their own observations
+
+
+def test_training_on_two_datasets_pools_their_stats(tmp_path: Path) -> None:
+    a = tiny_dataset(tmp_path / "a", episodes=1, frames=10)
+    rng = np.random.default_rng(1)
+    writer = DatasetWriter(tmp_path / "b", fps=10.0, image_size=16, task="t")
+    state = (5.0 + rng.normal(0, 0.01, (10, 6))).astype(np.float32)  # far from a's range
+    writer.add(Episode(image=np.zeros((10, 16, 16, 3), np.uint8), state=state,
+                       environment_state=np.zeros((10, 20), np.float32),
+                       action=state[:, :5].copy(), perturbed=np.zeros(10, bool)), seed=7)
+    out = tmp_path / "both"
+    assert main(["train-policy", str(a), str(tmp_path / "b"), "-o", str(out), "--obs",
+                 "lowdim", "--steps", "2", "--batch-size", "4", "--down-dims", "8,16",
+                 "--quiet"]) == 0
+    saved = torch.load(out / "policy.pt", weights_only=False)
+    assert saved["episodes"] == 2 and saved["frames"] == 20
+    assert [m["path"] for m in saved["manifest"]] == [str(a), str(tmp_path / "b")]
+    assert saved["manifest"][1]["seeds"] == [7]
+    assert min(saved["stats"]["action"]["max"]) > 4.9  # b's actions widen the range
+    assert max(saved["stats"]["action"]["min"]) < 1.0  # and a's stay in it
+    other_size = DatasetWriter(tmp_path / "c", fps=10.0, image_size=24, task="t")
+    other_size.add(Episode(image=np.zeros((10, 24, 24, 3), np.uint8), state=state,
+                         environment_state=np.zeros((10, 20), np.float32),
+                         action=state[:, :5].copy(), perturbed=np.zeros(10, bool)))
+    assert main(["train-policy", str(a), str(tmp_path / "c"), "-o", str(tmp_path / "x"),
+                 "--quiet"]) == 2

@@ -8,11 +8,11 @@ import json
 
 from bt_gasket.commands import at_least
 
-SUITES = ("executive", "twin", "perception", "trials")
+SUITES = ("executive", "twin", "perception", "trials", "policy")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="measure speed: executive, twin, perception, trials")
+    p = sub.add_parser("bench", help="measure speed: executive, twin, perception, trials, policy")
     p.add_argument("suite", choices=SUITES)
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")

@@ -90,7 +90,7 @@ def _stats(values: np.ndarray, image: bool) -> dict[str, list[Any]]:
             "count": [len(values)]}
 
 
-def aggregate_stats(per_episode: Sequence[Mapping[str, Mapping[str, list[Any]]]]
+def aggregate_stats(per_episode: Sequence[Mapping[str, Mapping[str, Any]]]
                     ) -> dict[str, dict[str, list[Any]]]:
     """Whole-dataset stats from per-episode ones: pooled mean and variance, as LeRobot does."""
     out: dict[str, dict[str, list[Any]]] = {}

@@ -47,12 +47,19 @@ class ResBlock2d(nn.Module):
 
 
 class ImageEncoder(nn.Module):
-    """RGB in [0, 1] (B, 3, H, W) -> a feature vector (B, out_dim)."""
+    """RGB in [0, 1] (B, 3, H, W) -> a feature vector (B, out_dim).
 
-    def __init__(self, widths: tuple[int, ...] = (32, 64, 128), out_dim: int = 64) -> None:
+    As ResNet's (and so Chi et al.'s ResNet-18) stem: a strided conv, then a stride-2 max-pool
+    (`pool`), then the residual stages; the pool cuts a training step about 3-fold at 96 px
+    and keeps a thin rope's maximum response."""
+
+    def __init__(self, widths: tuple[int, ...] = (32, 64, 128), out_dim: int = 64,
+                 pool: bool = True) -> None:
         super().__init__()
         layers: list[nn.Module] = [nn.Conv2d(3, widths[0], 5, 2, 2),
                                    nn.GroupNorm(8, widths[0]), nn.ReLU()]
+        if pool:  # ResNet's stem max-pool: the blocks run at a quarter of the resolution
+            layers.append(nn.MaxPool2d(3, 2, 1))
         cin = widths[0]
         for i, w in enumerate(widths):
             layers.append(ResBlock2d(cin, w, 1 if i == 0 else 2))
@@ -89,6 +96,9 @@ class ConvBlock1d(nn.Module):
         return y
 
 
+Film = tuple[torch.Tensor, torch.Tensor]
+
+
 class FiLMResBlock1d(nn.Module):
     """Two conv blocks; the condition scales and shifts every channel between them (FiLM)."""
 
@@ -100,8 +110,13 @@ class FiLMResBlock1d(nn.Module):
         self.skip = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
         self.cout = cout
 
-    def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+    def modulation(self, cond: torch.Tensor) -> Film:
+        """The FiLM scale and bias, each (B, cout, 1), for a condition (B, cond_dim)."""
         scale, bias = self.film(cond).unsqueeze(-1).chunk(2, dim=1)
+        return scale, bias
+
+    def forward(self, x: torch.Tensor, film: Film) -> torch.Tensor:
+        scale, bias = film
         h = scale * self.first(x) + bias
         y: torch.Tensor = self.second(h) + self.skip(x)
         return y
@@ -139,22 +154,42 @@ class ConditionalUnet1D(nn.Module):
         self.final = nn.Sequential(ConvBlock1d(down_dims[0], down_dims[0], kernel, groups),
                                    nn.Conv1d(down_dims[0], action_dim, 1))
 
-    def forward(self, x: torch.Tensor, k: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+    def blocks(self) -> list[FiLMResBlock1d]:
+        """Every FiLM block in the order forward runs them."""
+        out: list[FiLMResBlock1d] = []
+        for level in [*self.down, self.mid, *self.up]:
+            assert isinstance(level, nn.ModuleList)  # __init__ made each level one
+            out.extend(b for b in level if isinstance(b, FiLMResBlock1d))
+        return out
+
+    def films(self, k: torch.Tensor, cond: torch.Tensor) -> list[Film]:
+        """Every block's FiLM (scale, bias) for steps k (B,) and observations cond (B, D).
+
+        They depend on the step and the observation only, not on x: DDIM sampling computes
+        them for all its steps in one batch, once per call, instead of once per step."""
         c = torch.cat([self.step_embed(k), cond], dim=-1)
+        return [block.modulation(c) for block in self.blocks()]
+
+    def forward(self, x: torch.Tensor, k: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        return self.denoise(x, self.films(k, cond))
+
+    def denoise(self, x: torch.Tensor, films: list[Film]) -> torch.Tensor:
+        """eps for x (B, T, action_dim) under the blocks' FiLM from `films`."""
+        film = iter(films)
         h = x.transpose(1, 2)
         skips = []
         for level in self.down:
             assert isinstance(level, nn.ModuleList)  # __init__ made each level one
             first, second, down = level
-            h = second(first(h, c), c)
+            h = second(first(h, next(film)), next(film))
             skips.append(h)
             h = down(h)
         for block in self.mid:
-            h = block(h, c)
+            h = block(h, next(film))
         for level in self.up:
             assert isinstance(level, nn.ModuleList)  # __init__ made each level one
             first, second, up = level
             h = torch.cat([h, skips.pop()], dim=1)
-            h = up(second(first(h, c), c))
+            h = up(second(first(h, next(film)), next(film)))
         eps: torch.Tensor = self.final(h).transpose(1, 2)
         return eps

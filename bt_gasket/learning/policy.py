@@ -34,8 +34,9 @@ class PolicyConfig:
     n_obs_steps: int = 2
     horizon: int = 16
     n_action_steps: int = 8
-    down_dims: tuple[int, ...] = (64, 128, 256)
-    encoder_widths: tuple[int, ...] = (32, 64, 128)
+    down_dims: tuple[int, ...] = (32, 64, 128)
+    encoder_widths: tuple[int, ...] = (16, 32, 64)
+    encoder_pool: bool = True
     image_features: int = 64
     diffusion_steps: int = 100
     inference_steps: int = 10
@@ -46,6 +47,7 @@ class PolicyConfig:
         d = dict(data)
         for key in ("down_dims", "encoder_widths"):
             d[key] = tuple(d[key])
+        d.setdefault("encoder_pool", False)  # saved before the pool was an option
         return cls(**d)
 
 
@@ -86,7 +88,8 @@ class DiffusionPolicy(nn.Module):
         per_step = len(STATE_NAMES)
         if config.obs == "image":
             self.encoder: nn.Module | None = ImageEncoder(config.encoder_widths,
-                                                          config.image_features)
+                                                          config.image_features,
+                                                          config.encoder_pool)
             self.norm_env: Normalizer | None = None
             per_step += config.image_features
         elif config.obs == "lowdim":
@@ -127,17 +130,23 @@ class DiffusionPolicy(nn.Module):
             return err.mean()
         return (err * mask).sum() / mask.sum().clamp(min=1.0)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def sample(self, batch: Mapping[str, torch.Tensor],
                generator: torch.Generator | None = None) -> torch.Tensor:
-        """DDIM from noise: (B, horizon, action_dim) actions in world units."""
+        """DDIM from noise: (B, horizon, action_dim) actions in world units.
+
+        The observations are encoded once per call, and every block's FiLM for all the DDIM
+        steps is computed in one batch: only the U-Net's convolutions run once per step."""
         cond = self.condition(batch)
+        b = cond.shape[0]
         steps = self.config.inference_steps
-        x = torch.randn((cond.shape[0], self.config.horizon, len(ACTION_NAMES)),
-                        generator=generator)
-        for k in self.schedule.timesteps(steps):
-            kk = torch.full((cond.shape[0],), k, dtype=torch.long)
-            x = self.schedule.ddim_step(self.unet(x, kk, cond), k, x, steps)
+        ks = self.schedule.timesteps(steps)
+        table = self.unet.films(torch.tensor(ks).repeat_interleave(b),
+                                cond.repeat(len(ks), 1))
+        x = torch.randn((b, self.config.horizon, len(ACTION_NAMES)), generator=generator)
+        for i, k in enumerate(ks):
+            films = [(s[i * b:(i + 1) * b], o[i * b:(i + 1) * b]) for s, o in table]
+            x = self.schedule.ddim_step(self.unet.denoise(x, films), k, x, steps)
         return self.norm_action.inverse(x)
 
 

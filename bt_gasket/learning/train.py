@@ -16,6 +16,7 @@ import copy
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,14 @@ import numpy as np
 import torch
 
 from bt_gasket.errors import ConfigError
-from bt_gasket.learning.dataset import iter_episodes, read_info, read_stats
+from bt_gasket.learning.dataset import (
+    IMAGE_KEY,
+    aggregate_stats,
+    iter_episodes,
+    read_episodes,
+    read_info,
+    read_stats,
+)
 from bt_gasket.learning.policy import DiffusionPolicy, PolicyConfig, save_policy
 
 CHECKPOINT = "checkpoint.pt"
@@ -33,12 +41,12 @@ CHECKPOINT = "checkpoint.pt"
 @dataclass
 class TrainConfig:
     obs: str = "image"
-    steps: int = 8000
+    steps: int = 6000
     batch_size: int = 64
     lr: float = 1e-4
     warmup: int = 500
-    down_dims: tuple[int, ...] = (64, 128, 256)
-    encoder_widths: tuple[int, ...] = (32, 64, 128)
+    down_dims: tuple[int, ...] = (32, 64, 128)
+    encoder_widths: tuple[int, ...] = (16, 32, 64)
     val_fraction: float = 0.1
     val_batches: int = 4
     eval_every: int = 200
@@ -144,9 +152,12 @@ def plot_losses(path: Path, log: list[dict[str, Any]]) -> None:
     plt.close(fig)
 
 
-def train(demos: str | Path, out: str | Path, config: TrainConfig,
+def train(demos: str | Path | Sequence[str | Path], out: str | Path, config: TrainConfig,
           progress: bool = True, stop_after: int | None = None) -> dict[str, Any]:
     """Train (or resume) and write policy.pt, loss.png, train_log.jsonl and the checkpoint.
+
+    demos: one dataset folder or several recorded alike (e.g. by parallel `bt-gasket demos`
+    runs over disjoint seeds); their stats are pooled and their episodes joined in order.
 
     stop_after: checkpoint and return after this many steps of this call, so a long run can
     be split across sessions (the same command then resumes it).
@@ -154,15 +165,26 @@ def train(demos: str | Path, out: str | Path, config: TrainConfig,
     start_wall = time.perf_counter()
     if config.threads:
         torch.set_num_threads(config.threads)
-    info = read_info(demos)
-    stats = read_stats(demos)
+    roots = [Path(demos)] if isinstance(demos, (str, Path)) else [Path(d) for d in demos]
+    if not roots:
+        raise ConfigError("no dataset given")
+    infos = [read_info(r) for r in roots]
+    sizes = {int(i["features"][IMAGE_KEY]["shape"][0]) for i in infos}
+    rates = {float(i["fps"]) for i in infos}
+    if len(sizes) > 1 or len(rates) > 1:
+        raise ConfigError(f"the datasets differ in image size {sorted(sizes)} or rate "
+                          f"{sorted(rates)} Hz: train on datasets recorded alike")
+    stats = aggregate_stats([read_stats(r) for r in roots])
     use_images = config.obs == "image"
-    episodes = list(iter_episodes(demos, images=use_images))
+    episodes = [ep for r in roots for ep in iter_episodes(r, images=use_images)]
     if not episodes:
-        raise ConfigError(f"{demos}: the dataset has no episodes")
+        raise ConfigError(f"{', '.join(map(str, roots))}: no episodes in the dataset")
+    manifest = [{"path": str(r), "episodes": len(rows), "frames": int(i["total_frames"]),
+                 "seeds": [row.get("seed") for row in rows]}
+                for r, i, rows in ((r, i, read_episodes(r)) for r, i in zip(roots, infos,
+                                                                            strict=True))]
     pconfig = PolicyConfig(obs=config.obs, down_dims=config.down_dims,
-                           encoder_widths=config.encoder_widths,
-                           image_size=int(info["features"]["observation.image"]["shape"][0]))
+                           encoder_widths=config.encoder_widths, image_size=sizes.pop())
     train_eps, val_eps = split(len(episodes), config.val_fraction)
     windows = Windows([episodes[i] for i in train_eps], pconfig, use_images)
     val_windows = Windows([episodes[i] for i in val_eps], pconfig, use_images)
@@ -242,8 +264,9 @@ def train(demos: str | Path, out: str | Path, config: TrainConfig,
             f.write(json.dumps(row) + "\n")
     if log:
         plot_losses(out / "loss.png", log)
-    save_policy(out / "policy.pt", ema, dataset=str(demos), episodes=len(episodes),
-                frames=int(info["total_frames"]), train=asdict(config), steps=step)
+    save_policy(out / "policy.pt", ema, dataset=[m["path"] for m in manifest],
+                episodes=len(episodes), frames=sum(m["frames"] for m in manifest),
+                manifest=manifest, train=asdict(config), steps=step)
     last = log[-1] if log else {"train_loss": float("nan"), "val_loss": None}
     return {"step": step, "train_loss": last["train_loss"], "val_loss": last["val_loss"],
             "policy": str(out / "policy.pt"), "wall_time": time.perf_counter() - start_wall,
