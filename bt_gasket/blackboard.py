@@ -69,6 +69,7 @@ class FailureCode(StrEnum):
     SLIDE_SNAGGED = "slide_snagged"
     NOT_ASSEMBLED = "not_assembled"
     REPLANS_EXHAUSTED = "replans_exhausted"
+    POLICY_STALLED = "policy_stalled"  # a learned policy made no progress (diffusion_policy)
 
 
 def failure_code(value: object) -> FailureCode:

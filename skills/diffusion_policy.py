@@ -8,6 +8,14 @@ their policy. It ends SUCCESS once `idle_chunks` chunks in a row moved the tool 
 `idle_motion` (the policy has finished and holds still) or at `max_time`, and lets the tree
 judge the result; a refused or failed servo is its FAILURE. Inference time per call is kept
 (`inference_ms`) and shown in the feedback.
+
+Every `look_every` s it perceives the scene from the overhead frame (the channel once, then
+the gasket): the low-dimensional policy's keypoints come from that look, as the
+demonstrator's came from its last perception, and it measures progress, the share of the
+channel the perceived gasket lies in (check_assembled's measure). With `stall_time` set, no
+gain of `stall_gain` in that share for `stall_time` s opens the jaws and fails the skill with
+code policy_stalled, so a tree can fall back to a procedural plan from what is seated
+(trees/diffusion_policy_fallback.yaml).
 """
 
 from __future__ import annotations
@@ -41,6 +49,15 @@ class DiffusionPolicy(Skill):
         idle_chunks: int = Field(3, ge=1, description="chunks without motion that end it")
         idle_motion: float = Field(0.002, ge=0, description="m a chunk must move the tool")
         image_size: int = Field(96, ge=16, le=640, description="px, as the policy was trained")
+        look_every: float = Field(1.0, gt=0, description="s between perceptions of the scene "
+                                  "(the low-dimensional policy's keypoints, the progress)")
+        stall_time: float | None = Field(None, gt=0, description="s without progress in "
+                                         "insertion that fail the skill (policy_stalled); "
+                                         "unset: never")
+        stall_gain: float = Field(0.05, gt=0, le=1, description="share of the channel the "
+                                  "gasket must gain to count as progress")
+        tolerance: float = Field(0.006, gt=0, description="m: gasket centreline to channel "
+                                 "for a channel point to count as filled")
 
     params: Params
 
@@ -54,6 +71,13 @@ class DiffusionPolicy(Skill):
         self._started = 0.0
         self._idle = 0
         self._chunk_start: np.ndarray | None = None
+        self._next_look = 0.0
+        self._channel: Any = None
+        self._gasket: Any = None
+        self.share: float | None = None  # the last perceived share of the channel filled
+        self._best = -1.0
+        self._progress_at = 0.0
+        self._stalled: str | None = None
 
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
@@ -68,24 +92,57 @@ class DiffusionPolicy(Skill):
         self._next_obs = self._started = self.now()
         self._idle = 0
         self._chunk_start = None
+        self._next_look = self._started
+        self._channel = self._gasket = self.share = self._stalled = None
+        self._best = -1.0
+        self._progress_at = self._started
 
-    def _observe(self) -> dict[str, np.ndarray]:
+    def _observe(self, now: float) -> dict[str, np.ndarray]:
         from bt_gasket.learning import observation as obs
-        from bt_gasket.learning.dataset import ENV_NAMES
 
         backend = self.require_backend()
         frame = backend.capture("overhead")
-        env = (obs.perceived_state(frame) if self.policy.obs == "lowdim"
-               else np.zeros(len(ENV_NAMES), np.float32))
+        if now + 1e-9 >= self._next_look:
+            self._look(frame, now)
+            self._next_look += self.params.look_every
         return {"image": obs.resize(frame.image, self.params.image_size),
-                "state": obs.proprio(backend), "env": env}
+                "state": obs.proprio(backend),
+                "env": obs.environment_state(self._channel, self._gasket)}
+
+    def _look(self, frame: Any, now: float) -> None:
+        """Perceive channel (once) and gasket; a look that fails keeps the last estimates."""
+        from bt_gasket.perception import perceive_scene
+
+        result = perceive_scene(frame, what="both" if self._channel is None else "gasket",
+                                channel=self._channel)
+        if result.channel is not None:
+            self._channel = result.channel.estimate
+        if result.gasket is not None:
+            self._gasket = result.gasket.estimate
+            if self._channel is not None:
+                self.share = _filled(self._channel, self._gasket, self.params.tolerance)
+                if self.share >= self._best + self.params.stall_gain:
+                    self._best, self._progress_at = self.share, now
 
     def update(self) -> Status:
         backend = self.require_backend()
         now = self.now()
         if now + 1e-9 >= self._next_obs:
-            self._history.append(self._observe())
+            self._history.append(self._observe(now))
             self._next_obs += 1.0 / self.params.rate
+        if self._stalled is not None:
+            return self._release_and_fail()
+        stall = self.params.stall_time
+        if stall is not None and now - self._progress_at >= stall:
+            seen = f"{self._best:.0%} of the channel filled" if self._best >= 0 else \
+                "no gasket in the channel perceived"
+            self._stalled = f"policy stalled: no progress in insertion for {stall:g} s ({seen})"
+            if self._handle is not None:
+                self._handle.cancel()
+            from bt_gasket.backends.base import Release
+
+            self._handle = backend.start(Release())
+            return Status.RUNNING
         if self._handle is not None:
             status, feedback = self._handle.poll()
             if status == Status.RUNNING:
@@ -138,7 +195,26 @@ class DiffusionPolicy(Skill):
                                  f"{len(chunk)} actions")
         return Status.RUNNING
 
+    def _release_and_fail(self) -> Status:
+        """The jaws open (the fallback starts with the rope free), then the stall is failed."""
+        assert self._stalled is not None
+        status, _ = self._handle.poll() if self._handle is not None else (Status.SUCCESS, "")
+        if status == Status.RUNNING:
+            return Status.RUNNING
+        self._handle = None
+        return self.fail(self._stalled, FailureCode.POLICY_STALLED)
+
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID and self._handle is not None:
             self._handle.cancel()
         self._handle = None
+
+
+def _filled(channel: Any, gasket: Any, tolerance: float, spacing: float = 0.005) -> float:
+    """The share of the channel's points within tolerance of the gasket's centreline."""
+    from bt_gasket.planning import ChannelPath, gasket_path
+
+    path, rope = ChannelPath.of(channel), gasket_path(gasket)
+    n = max(int(path.length / spacing), 2)
+    us = np.linspace(0.0, 1.0, n, endpoint=not path.closed)
+    return float(np.mean([rope.distance(path.point(float(u))) <= tolerance for u in us]))

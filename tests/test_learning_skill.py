@@ -114,3 +114,59 @@ def test_the_shipped_tree_without_a_trained_policy_fails_with_what_to_do(twin: B
     result = run_tree(root, twin, period=0.02, time_limit=5)
     assert result.status == "FAILURE"
     assert "train-policy" in result.reason or "torch" in result.reason
+
+
+class Wander:
+    """Sways the open jaws 3 cm either side of home, high above the table: busy, no progress."""
+
+    n_obs_steps, n_action_steps, obs, horizon = 2, 8, "image", 16
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def predict(self, history: Sequence[Mapping[str, np.ndarray]]) -> np.ndarray:
+        self.calls += 1
+        side = 0.03 if self.calls % 2 else -0.03
+        where = HOME.position + np.array([side, 0.0, 0.0])
+        out: np.ndarray = np.tile([*where, 0.0, 0.04], (self.horizon, 1))
+        return out
+
+
+def test_the_fallback_tree_hands_a_stalled_policy_over_to_binary_plus(tmp_path: Path) -> None:
+    """trees/diffusion_policy_fallback.yaml through the loader, its policy a stub that never
+    moves the gasket: after stall_time the skill opens the jaws and fails as stalled, and
+    Binary+ plans from a fresh look and starts placing."""
+    import json
+
+    import py_trees
+
+    from bt_gasket import blackboard as bb
+
+    wander = Wander()
+    register_policy("wander", lambda: wander)
+    text = (TREES / "diffusion_policy_fallback.yaml").read_text()
+    assert "policy: policy, max_time: 300, stall_time: 30" in text
+    text = text.replace("policy: policy, max_time: 300, stall_time: 30",
+                        "policy: 'stub:wander', max_time: 300, stall_time: 3")
+    root = load_tree_string(text, file="fallback.yaml", base=TREES)
+    backend = make_backend(MujocoConfig(channel="straight", seed=4))
+    log = tmp_path / "ticks.jsonl"
+    try:
+        result = run_tree(root, backend, period=0.02, time_limit=25, log_path=log)
+    finally:
+        backend.close()
+    records = [json.loads(line) for line in log.open()]
+    names = {n["id"]: n["name"] for n in records[0]["nodes"]}
+    changes = [(names[r["node"]], r["status"], r["t"], r["feedback"]) for r in records
+               if r["event"] == "status"]
+    stalls = [c for c in changes if c[0] == "diffusion_policy" and c[1] == "FAILURE"]
+    assert len(stalls) == 1, changes[:20]
+    _, _, t_stall, reason = stalls[0]
+    assert reason.startswith("policy stalled: no progress in insertion for 3 s")
+    assert 3.0 <= t_stall <= 6.0  # about 3 s after the policy started, not at max_time
+    assert 3 <= wander.calls <= 8
+    after = [c[0] for c in changes if c[2] >= t_stall and c[1] == "RUNNING"]
+    assert "Binary+ from what is seated" in after and "pick_place" in after
+    plan = py_trees.blackboard.Blackboard.storage.get(bb.PLAN)
+    assert plan is not None and plan.strategy == "binary_plus"  # the fallback planned
+    assert result.status != "SUCCESS"  # 25 s cannot finish the insertion
