@@ -46,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     twin = p.add_argument_group("twin (applies to every trial)")
     twin.add_argument("--twin-param", action="append", default=[], metavar="KEY=VALUE",
                       help="override a physical parameter, e.g. rope.young=1e5 (repeatable)")
+    twin.add_argument("--pose", choices=("random", "fixed"), default="random",
+                      help="channel pose: drawn per seed (default) or the paper's one fixed "
+                      "0-degree pose, centred in the reachable area")
     twin.add_argument("--grasp", choices=("friction", "attach"), default="friction",
                       help="friction: jaws hold the rope by contact (default); attach: an "
                       "idealised weld")
@@ -73,6 +76,8 @@ def main(args: argparse.Namespace) -> int:
         validate_tree(tree)
     backend_options = {"twin_param": sorted(args.twin_param), "grasp": args.grasp,
                        "no_freeze": args.no_freeze}
+    if args.pose == "fixed":  # only then, so earlier batches' fingerprints still match
+        backend_options["pose"] = "fixed"
     from bt_gasket.backends.mujoco.options import parse_overrides
     from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 

@@ -57,12 +57,21 @@ def config_from_args(args: argparse.Namespace) -> MujocoConfig:
     return MujocoConfig(
         channel=channel,
         seed=getattr(args, "seed", 0),
+        channel_pose=_fixed_pose() if getattr(args, "pose", "random") == "fixed" else None,
         overrides=overrides,
         grasp=getattr(args, "grasp", "friction"),
         freeze=not getattr(args, "no_freeze", False),
         record=getattr(args, "record", None),
         viewer=getattr(args, "viewer", False),
     )
+
+
+def _fixed_pose() -> tuple[float, float, float]:
+    """The paper's protocol: one channel pose, centred in the reachable area, yaw 0."""
+    from bt_gasket.geometry.workspace import REACHABLE
+
+    cx, cy = REACHABLE.centre
+    return (float(cx), float(cy), 0.0)
 
 
 def create(args: argparse.Namespace) -> Backend:
