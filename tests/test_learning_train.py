@@ -114,6 +114,8 @@ def test_train_policy_command_and_its_errors(tmp_path: Path,
     assert (out / "policy.pt").is_file() and (out / "loss.png").is_file()
     for argv, message in [
         (["--down-dims", "a,b"], "--down-dims"),
+        (["--down-dims", "8,12"], "--down-dims"),  # GroupNorm's 8 groups need multiples of 8
+        (["--encoder-widths", "8,16"], "--encoder-widths"),  # three stages
         (["--steps", "0"], "--steps"),
     ]:
         assert main(["train-policy", str(demos), "-o", str(out), *argv]) == 2
