@@ -49,6 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     twin.add_argument("--twin-params", metavar="FILE", default=None,
                       help="a twin-parameter file (calibrate-rope's rope.yaml); --twin-param "
                       "wins over it")
+    twin.add_argument("--pose", choices=("random", "fixed"), default="random",
+                      help="channel pose: drawn per seed (default) or the paper's one fixed "
+                      "0-degree pose, centred in the reachable area")
     twin.add_argument("--grasp", choices=("friction", "attach"), default="friction",
                       help="friction: jaws hold the rope by contact (default); attach: an "
                       "idealised weld")
@@ -87,6 +90,8 @@ def main(args: argparse.Namespace) -> int:
     flags = (sorted(f"{k}={v!r}" for k, v in overrides.items()) if args.twin_params
              else sorted(args.twin_param))
     backend_options = {"twin_param": flags, "grasp": args.grasp, "no_freeze": args.no_freeze}
+    if args.pose == "fixed":  # only then, so earlier batches' fingerprints still match
+        backend_options["pose"] = "fixed"
     executor = create_executor(args.executor, args.jobs, args.address, preload=WORKER_PRELOAD)
     tasks = make_tasks(args.trees, channels, range(args.seed, args.seed + args.n),
                        time_limit=args.time_limit, period=args.period,
