@@ -38,6 +38,11 @@ class FailureCode(StrEnum):
     BACKEND = "backend"  # backend.advance raised
     MOTION_FAILED = "motion_failed"  # a backend motion ended in FAILURE
     TIMEOUT = "timeout"  # a `timeout` node fired
+    # the arm's joint-space check refused a target before any motion (backends/arm/checks.py)
+    OUT_OF_REACH = "out_of_reach"
+    JOINT_LIMIT = "joint_limit"
+    SINGULARITY = "singularity"
+    COLLISION = "collision"
     # perception (perceive; bt_gasket.perception.errors)
     PERCEPTION_FAILED = "perception_failed"
     BAD_IMAGE = "bad_image"

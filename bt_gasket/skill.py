@@ -74,7 +74,8 @@ class Skill(py_trees.behaviour.Behaviour):
         try:
             yield from super().tick()
         except Exception as exc:  # a skill must never crash the tree
-            self.fail(f"{type(exc).__name__}: {exc}", code=FailureCode.EXCEPTION)
+            self.fail(f"{type(exc).__name__}: {exc}",
+                      code=FailureCode(getattr(exc, "failure_code", FailureCode.EXCEPTION)))
             if self.backend is not None:
                 self.backend.stop()  # the skill's motion is in an unknown state: halt it
             self.stop(Status.FAILURE)

@@ -21,6 +21,7 @@ RANKS: dict[str, int] = {
     "bt_gasket.perception": 3,
     "bt_gasket.planning": 3,
     "bt_gasket.backends": 3,
+    "bt_gasket.backends.arm": 3,  # the UR arm's model, under both backend packages
     "bt_gasket.evaluation": 4,
     "bt_gasket.backends.shadow": 4,
     "bt_gasket.backends.preview": 4,
@@ -44,6 +45,8 @@ RANKS: dict[str, int] = {
 
 # Sibling packages of one rank that must not know each other.
 APART = [
+    ("bt_gasket.backends.arm", "bt_gasket.backends.mujoco"),
+    ("bt_gasket.backends.arm", "bt_gasket.backends.ur5"),
     ("bt_gasket.backends.ur5", "bt_gasket.backends.mujoco"),
     ("bt_gasket.backends.mujoco", "bt_gasket.backends.ur5"),
     ("bt_gasket.backends.ur5", "bt_gasket.perception"),

@@ -13,9 +13,9 @@ from typing import Any
 
 import pytest
 
+from bt_gasket.backends.arm.cell import Box
 from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Slide
 from bt_gasket.backends.ur5.backend import SimulatedClock, UR5Backend
-from bt_gasket.backends.ur5.cell import Box
 from bt_gasket.backends.ur5.config import RobotConfig, load_robot_config
 from bt_gasket.backends.ur5.dryrun import DryRunRobot
 from bt_gasket.backends.ur5.frames import CellFrames

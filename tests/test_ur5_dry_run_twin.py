@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bt_gasket.backends.ur5.config import RobotConfig
-from bt_gasket.backends.ur5.kinematics import (
+from bt_gasket.backends.arm.kinematics import (
     forward,
     interpolate_pose,
     inverse,
@@ -26,6 +25,7 @@ from bt_gasket.backends.ur5.kinematics import (
     matrix_pose,
     pose_matrix,
 )
+from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.stream import read_stream, recorded_motions
 from bt_gasket.cli import main
 

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bt_gasket.backends.ur5.config import RobotConfig
-from bt_gasket.backends.ur5.kinematics import (
+from bt_gasket.backends.arm.kinematics import (
     MANIPULABILITY_MIN,
     UR5,
     UR5E,
@@ -22,6 +21,7 @@ from bt_gasket.backends.ur5.kinematics import (
     matrix_pose,
     pose_matrix,
 )
+from bt_gasket.backends.ur5.config import RobotConfig
 
 HALF_PI = math.pi / 2
 

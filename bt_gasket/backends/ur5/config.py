@@ -20,10 +20,10 @@ from pydantic import (
     model_validator,
 )
 
+from bt_gasket.backends.arm.cell import Box, CellModel, base_in_world
+from bt_gasket.backends.arm.kinematics import ARMS, ArmModel, forward, matrix_pose
 from bt_gasket.backends.base import Pose, ToolSpec, Workspace
-from bt_gasket.backends.ur5.cell import Box, CellModel, base_in_world
 from bt_gasket.backends.ur5.envelope import JOINT_LIMIT_RAD, UR5_REACH_M
-from bt_gasket.backends.ur5.kinematics import ARMS, ArmModel, forward, matrix_pose
 from bt_gasket.errors import ConfigError
 
 Vec6 = tuple[float, float, float, float, float, float]
@@ -199,7 +199,7 @@ class BoxSettings(_Section):
 
 
 class CellSettings(_Section):
-    """The fixed bodies the arm must keep clear of (see bt_gasket/backends/ur5/cell.py)."""
+    """The fixed bodies the arm must keep clear of (see bt_gasket/backends/arm/cell.py)."""
 
     # the table top at z = 0 under the whole reachable area and the robot's mount
     table: BoxSettings | None = BoxSettings(center=(0.0, -0.075, -0.02), size=(1.2, 1.05, 0.04))

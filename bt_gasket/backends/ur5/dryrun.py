@@ -20,9 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from bt_gasket.backends.ur5.config import RobotConfig
-from bt_gasket.backends.ur5.frames import CellFrames
-from bt_gasket.backends.ur5.kinematics import (
+from bt_gasket.backends.arm.kinematics import (
     KinematicsError,
     forward,
     interpolate_pose,
@@ -31,6 +29,8 @@ from bt_gasket.backends.ur5.kinematics import (
     matrix_pose,
     pose_matrix,
 )
+from bt_gasket.backends.ur5.config import RobotConfig
+from bt_gasket.backends.ur5.frames import CellFrames
 
 
 class Contact(Protocol):

@@ -21,17 +21,7 @@ from typing import TYPE_CHECKING, Any
 import cv2
 import numpy as np
 
-from bt_gasket.backends.ur5.kinematics import (
-    KinematicsError,
-    forward,
-    interpolate_pose,
-    inverse,
-    inverse_all,
-    manipulability,
-    matrix_pose,
-    pose_matrix,
-    rigid_inverse,
-)
+from bt_gasket.backends.arm.checks import JOINT_NAMES, LINE_STEP_M, ArmChecks  # noqa: F401
 from bt_gasket.errors import BackendError, SafetyLimitError
 
 if TYPE_CHECKING:
@@ -71,90 +61,20 @@ def tool_tilt_deg(rotation_vector: Sequence[float]) -> float:
     return math.degrees(math.acos(cos_tilt))
 
 
-JOINT_NAMES = ("base", "shoulder", "elbow", "wrist 1", "wrist 2", "wrist 3")
-LINE_STEP_M = 0.01  # a moveL's line is solved every this far (and at its end)
 # servoL streams 0.1 mm steps every 10 ms: its targets are solved for joints again once they
 # are this far from the last one solved (the motion check solved the press's whole line
 # before it started, and 1 mm changes no joint-space margin by more than the 5 mm clearance)
 SERVO_RESOLVE_M = 0.001
 
 
-class JointSpace:
-    """The arm's own limits on a target: IK from the current joints, then limits, singularity,
-    collision. Raises `error` (SafetyLimitError before a motion, CommandRefusedError for a
-    command) naming the joint, the value and the setting."""
+class JointSpace(ArmChecks):
+    """The shared joint-space check (backends/arm/checks.py) configured from robot.yaml.
+    Raises `error` (SafetyLimitError before a motion, CommandRefusedError for a command)."""
 
     def __init__(self, config: RobotConfig, error: type[SafetyLimitError] = SafetyLimitError
                  ) -> None:
-        self.arm = config.arm_model
-        self.tcp = list(config.tcp_offset)
-        self.cell = config.cell_model()
-        self.joint_limits = config.limits.joint_ranges
-        self.min_manipulability = config.limits.min_manipulability
-        self.error = error
-
-    def check_joints(self, q: Sequence[float], what: str, cartesian: bool = True) -> None:
-        """Joint limits, then (for a Cartesian motion) the singularity, then collision."""
-        for i, (a, (lo, hi)) in enumerate(zip(q, self.joint_limits, strict=True)):
-            if not lo <= a <= hi:
-                raise self.error(f"{what} needs the {JOINT_NAMES[i]} joint at {a:.3f} rad, past "
-                                 f"its limit [{lo:.3f}, {hi:.3f}] (limits.joint_limits)")
-        w = manipulability(self.arm, q) if cartesian else math.inf
-        if w < self.min_manipulability:
-            raise self.error(f"{what} is near a singularity: manipulability {w:.4f} under "
-                             f"limits.min_manipulability = {self.min_manipulability:g}")
-        hit = self.cell.collision(q)
-        if hit is not None:
-            raise self.error(f"{what}: {hit}")
-
-    def solve(self, pose: Sequence[float], current: Sequence[float], what: str) -> list[float]:
-        """Joints for a base-frame TCP pose, nearest current, checked."""
-        try:
-            q = inverse(self.arm, list(pose), current, self.tcp)
-        except KinematicsError as exc:
-            raise self.error(f"{what} is {exc}") from None
-        self.check_joints(q, what)
-        return q
-
-    def solve_any(self, pose: Sequence[float], what: str) -> list[float]:
-        """The first of all IK solutions that passes every check (a configuration the arm can
-        take, by some path); otherwise the refusal of the first one tried."""
-        target = pose_matrix(pose) @ rigid_inverse(pose_matrix(self.tcp))
-        sols = inverse_all(self.arm, target)
-        if not sols:
-            return self.solve(pose, [0.0] * 6, what)  # raises the reach reason
-        first: SafetyLimitError | None = None
-        for q in sols:
-            try:
-                self.check_joints(q, what)
-                return q
-            except SafetyLimitError as exc:
-                first = first or exc
-        assert first is not None
-        raise first
-
-    def line(self, start: Sequence[float], end: Sequence[float], current: Sequence[float],
-             what: str) -> list[float]:
-        """Solve points along moveL's straight line from start to end; the joints at end."""
-        a, b = pose_matrix(start), pose_matrix(end)
-        n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
-        q = list(current)
-        for k in range(1, n + 1):
-            q = self.solve(matrix_pose(interpolate_pose(a, b, k / n)), q,
-                           what if k == n else f"{what} (on the way, {k}/{n} of the line)")
-        return q
-
-    def joint_line(self, q0: Sequence[float], q1: Sequence[float], what: str) -> None:
-        """moveJ interpolates joints: check points along the way for limits and collision
-        (reach is not in question, and a singularity only troubles Cartesian motion)."""
-        spread = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
-        n = max(1, math.ceil(spread / 0.05))
-        for k in range(1, n + 1):
-            q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
-            self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)
-
-    def tcp_pose(self, q: Sequence[float]) -> list[float]:
-        return matrix_pose(forward(self.arm, q, self.tcp))
+        super().__init__(config.arm_model, config.tcp_offset, config.cell_model(),
+                         config.limits.joint_ranges, config.limits.min_manipulability, error)
 
 
 class CommandGuard:

@@ -1,0 +1,129 @@
+"""A target's joint-space check: IK from the current joints, then limits, singularity, collision.
+
+One check for both backends: the robot's envelope (ur5/envelope.py) runs it on every target
+and command, the twin's arm (mujoco/arm.py) before every motion. A refusal raises the
+caller's error type (a SafetyLimitError) naming the joint, the value and the setting, with
+`failure_code` set to the reason in a word (REACH, JOINT_LIMIT, SINGULARITY, COLLISION), the
+FailureCode a skill records on /last_failure.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from bt_gasket.backends.arm.cell import CellModel
+from bt_gasket.backends.arm.kinematics import (
+    ArmModel,
+    KinematicsError,
+    forward,
+    interpolate_pose,
+    inverse,
+    inverse_all,
+    manipulability,
+    matrix_pose,
+    pose_matrix,
+    rigid_inverse,
+)
+from bt_gasket.errors import SafetyLimitError
+
+JOINT_NAMES = ("base", "shoulder", "elbow", "wrist 1", "wrist 2", "wrist 3")
+LINE_STEP_M = 0.01  # a moveL's line is solved every this far (and at its end)
+JOINT_STEP_RAD = 0.05  # a moveJ's joint line is checked every this far on its widest joint
+# the reasons in a word (FailureCode values)
+REACH, JOINT_LIMIT, SINGULARITY, COLLISION = "out_of_reach", "joint_limit", "singularity", \
+    "collision"
+
+
+def refusal(error: type[SafetyLimitError], message: str, code: str) -> SafetyLimitError:
+    """error(message) carrying its reason's code."""
+    exc = error(message)
+    exc.failure_code = code  # type: ignore[attr-defined]
+    return exc
+
+
+class ArmChecks:
+    """The arm's own limits on a target. `tcp` is the flange-to-TCP pose (ur_rtde vector);
+    poses are in the robot's base frame; `joint_limits` is six [min, max] ranges (rad)."""
+
+    def __init__(self, arm: ArmModel, tcp: Sequence[float], cell: CellModel,
+                 joint_limits: Sequence[tuple[float, float]], min_manipulability: float,
+                 error: type[SafetyLimitError] = SafetyLimitError) -> None:
+        self.arm = arm
+        self.tcp = list(tcp)
+        self.cell = cell
+        self.joint_limits = list(joint_limits)
+        self.min_manipulability = min_manipulability
+        self.error = error
+
+    def check_joints(self, q: Sequence[float], what: str, cartesian: bool = True) -> None:
+        """Joint limits, then (for a Cartesian motion) the singularity, then collision."""
+        for i, (a, (lo, hi)) in enumerate(zip(q, self.joint_limits, strict=True)):
+            if not lo <= a <= hi:
+                raise refusal(self.error, f"{what} needs the {JOINT_NAMES[i]} joint at {a:.3f} "
+                              f"rad, past its limit [{lo:.3f}, {hi:.3f}] (limits.joint_limits)",
+                              JOINT_LIMIT)
+        w = manipulability(self.arm, q) if cartesian else math.inf
+        if w < self.min_manipulability:
+            raise refusal(self.error, f"{what} is near a singularity: manipulability {w:.4f} "
+                          f"under limits.min_manipulability = {self.min_manipulability:g}",
+                          SINGULARITY)
+        hit = self.cell.collision(q)
+        if hit is not None:
+            raise refusal(self.error, f"{what}: {hit}", COLLISION)
+
+    def solve(self, pose: Sequence[float], current: Sequence[float], what: str) -> list[float]:
+        """Joints for a base-frame TCP pose, nearest current, checked."""
+        try:
+            q = inverse(self.arm, list(pose), current, self.tcp)
+        except KinematicsError as exc:
+            raise refusal(self.error, f"{what} is {exc}", REACH) from None
+        self.check_joints(q, what)
+        return q
+
+    def solve_any(self, pose: Sequence[float], what: str) -> list[float]:
+        """The first of all IK solutions that passes every check (a configuration the arm can
+        take, by some path); otherwise the refusal of the first one tried."""
+        target = pose_matrix(pose) @ rigid_inverse(pose_matrix(self.tcp))
+        sols = inverse_all(self.arm, target)
+        if not sols:
+            return self.solve(pose, [0.0] * 6, what)  # raises the reach reason
+        first: SafetyLimitError | None = None
+        for q in sols:
+            try:
+                self.check_joints(q, what)
+                return q
+            except SafetyLimitError as exc:
+                first = first or exc
+        assert first is not None
+        raise first
+
+    def line(self, start: Sequence[float], end: Sequence[float], current: Sequence[float],
+             what: str) -> list[float]:
+        """Solve points along moveL's straight line from start to end; the joints at end."""
+        return self.line_joints(start, end, current, what)[-1]
+
+    def line_joints(self, start: Sequence[float], end: Sequence[float],
+                    current: Sequence[float], what: str) -> list[list[float]]:
+        """The checked joints every LINE_STEP_M along moveL's line (current first)."""
+        a, b = pose_matrix(start), pose_matrix(end)
+        n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
+        out = [list(current)]
+        for k in range(1, n + 1):
+            out.append(self.solve(matrix_pose(interpolate_pose(a, b, k / n)), out[-1],
+                                  what if k == n else f"{what} (on the way, {k}/{n} of the line)"))
+        return out
+
+    def joint_line(self, q0: Sequence[float], q1: Sequence[float], what: str) -> None:
+        """moveJ interpolates joints: check points along the way for limits and collision
+        (reach is not in question, and a singularity only troubles Cartesian motion)."""
+        spread = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
+        n = max(1, math.ceil(spread / JOINT_STEP_RAD))
+        for k in range(1, n + 1):
+            q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
+            self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)
+
+    def tcp_pose(self, q: Sequence[float]) -> list[float]:
+        return matrix_pose(forward(self.arm, q, self.tcp))
