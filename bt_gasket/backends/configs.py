@@ -35,6 +35,7 @@ class MujocoConfig(BaseModel):
     record: str | None = None  # a video, FILE.mp4 or FILE.gif
     record_fps: float = Field(10.0, gt=0)
     viewer: bool = False
+    arm: Literal["none", "ur5", "ur5e"] = "none"  # the UR arm drawn and checked (mujoco/arm.py)
 
     @field_validator("channel")
     @classmethod
@@ -54,6 +55,7 @@ class MujocoConfig(BaseModel):
             "overrides": dict(self.overrides), "grasp": self.grasp,
             "image_size": self.image_size, "freeze": self.freeze, "settle": self.settle,
             "record": self.record, "record_fps": self.record_fps, "viewer": self.viewer,
+            "arm": self.arm,
         }
 
 

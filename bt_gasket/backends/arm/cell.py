@@ -135,3 +135,21 @@ def base_in_world(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     world_in_base = np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, z],
                               [0.0, 0.0, 0.0, 1.0]])
     return np.linalg.inv(world_in_base)
+
+
+# --- the default cell: examples/robot.yaml's defaults (ur5/config.py keeps them equal; the
+# twin's arm mounts here; tests/test_twin_arm.py checks that they agree) ---------------------
+DEFAULT_WORLD_IN_BASE = (0.0, 0.42, -0.018, 0.0)  # x, y, z, yaw of the world in the base frame
+DEFAULT_TCP = (0.0, 0.0, 0.17, 0.0, 0.0, 0.0)  # flange to TCP: a Robotiq 2F-85 on its coupling
+# the TCP at world (0.25, -0.40, 0.30) pointing down, beside the base, out of the overhead view
+DEFAULT_HOME_JOINTS = (0.5301, -0.9474, -1.9362, -1.8288, 1.5708, -1.0407)
+DEFAULT_MOVE_ACCELERATION = 1.2  # m/s^2, limits.acceleration (moveL)
+DEFAULT_JOINT_ACCELERATION = 1.4  # rad/s^2, limits.joint_acceleration (moveJ)
+DEFAULT_MAX_JOINT_SPEED = 1.05  # rad/s, limits.max_joint_speed (moveJ to home)
+
+
+def default_boxes() -> tuple[Box, ...]:
+    """The fixed bodies of the default cell but the channel (it moves between trials)."""
+    return (Box("table", (0.0, -0.075, -0.02), (1.2, 1.05, 0.04)),
+            Box("base_mount", (0.0, -0.42, 0.009), (0.2, 0.2, 0.018)),
+            Box("camera_mount", (0.0, 0.0, 0.99), (0.18, 0.05, 0.04)))

@@ -243,3 +243,13 @@ def joint_motion_time(arm: ArmModel, q0: Sequence[float] | np.ndarray,
 def cartesian_joint_speeds(arm: ArmModel, q: Sequence[float], twist: Sequence[float]) -> np.ndarray:
     """The joint speeds (rad/s) a flange twist [v, w] needs at q (least squares)."""
     return np.linalg.lstsq(jacobian(arm, q), np.asarray(twist, dtype=float), rcond=None)[0]
+
+
+def home_joint_speed(speed: float, dist: float, dq: float, cap: float) -> float:
+    """The moveJ joint speed (rad/s) of a Home at `speed` m/s of tool speed: the widest joint
+    turns dq in the time the tool would take along the dist m straight line at that speed, so
+    a Home takes the same robot time on both backends (capped at `cap`, the configured joint
+    speed limit; a Home that only turns the joints takes the cap)."""
+    if dist <= 1e-6 or dq <= 1e-9:
+        return cap
+    return min(cap, dq * speed / dist)

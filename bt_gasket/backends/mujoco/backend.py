@@ -16,6 +16,7 @@ import numpy as np
 
 from bt_gasket.backends.base import Clock, Frame, Motion, MotionHandle, Pose, ToolSpec
 from bt_gasket.backends.mujoco import motions
+from bt_gasket.backends.mujoco.arm import ARM_CHOICES, make_arm
 from bt_gasket.backends.mujoco.cameras import default_cameras
 from bt_gasket.backends.mujoco.mjcf import build_mjcf
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
@@ -74,6 +75,7 @@ class MujocoBackend:
         record: str | None = None,
         record_fps: float = 10.0,
         viewer: bool = False,
+        arm: str = "none",
     ) -> None:
         try:  # a registered name or a channel file (the registry reads and registers it)
             definition = channel_def(channel)
@@ -95,7 +97,11 @@ class MujocoBackend:
             self.channel_pose = Pose2D(*(float(v) for v in channel_pose))
         rope = params.rope
         self.cameras_spec = default_cameras(*image_size)
-        xml = build_mjcf(self.channel, self.channel_pose, params, self.cameras_spec)
+        if arm not in ARM_CHOICES:
+            raise ConfigError(f"unknown arm {arm!r}; expected one of {', '.join(ARM_CHOICES)}")
+        self.arm = make_arm(arm, self.channel, self.channel_pose, HOME)  # None: floating hand
+        xml = build_mjcf(self.channel, self.channel_pose, params, self.cameras_spec,
+                         self.arm.mjcf() if self.arm else "")
         self.physics = TwinPhysics(xml, params, self.channel, self.cameras_spec,
                                    workspace=WORKSPACE, home=HOME, grasp_mode=grasp,
                                    freeze=freeze)
@@ -114,12 +120,15 @@ class MujocoBackend:
         self.physics.place(np.column_stack([xy, np.full(len(xy), z)]), HOME,
                            params.gripper.open_width / 2)
         self.settle_time = self.physics.settle() if settle else 0.0
+        if self.arm is not None:
+            self.arm.bind(self.physics.model, self.physics.data)
 
         self._recorder = None
         if record:
             from bt_gasket.backends.mujoco.record import Recorder
 
-            self._recorder = Recorder(record, self.physics, fps=record_fps)
+            self._recorder = Recorder(record, self.physics, fps=record_fps,
+                                      before=self._follow_arm)
         self._viewer = None
         if viewer:
             from bt_gasket.backends.mujoco.record import open_viewer
@@ -174,6 +183,7 @@ class MujocoBackend:
         except SimulationDivergedError:
             self._motion = None
             raise
+        self._follow_arm()
         if self._viewer is not None:
             self._viewer.sync()
 
@@ -185,6 +195,8 @@ class MujocoBackend:
         self.physics.check_usable()
         if self._motion is not None:
             self._motion.abort("superseded by a new motion")
+        if self.arm is not None:  # the arm's check and the UR's timing; a refusal moves nothing
+            motion = self.arm.plan(motion, self.physics)
         controller = motions.make_controller(self.physics, motion)
         self._motion = controller
         return controller
@@ -202,7 +214,12 @@ class MujocoBackend:
     def tcp_force(self) -> float:
         return self.physics.tcp_force()
 
+    def _follow_arm(self) -> None:
+        if self.arm is not None:
+            self.arm.follow(self.physics)
+
     def capture(self, camera: str = "overhead") -> Frame:
+        self._follow_arm()
         try:
             return self.physics.render(camera)
         except ValueError as exc:

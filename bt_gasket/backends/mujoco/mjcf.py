@@ -35,8 +35,9 @@ def _yaw_quat(yaw: float) -> str:
 
 
 def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
-               cameras: tuple[CameraSpec, ...]) -> str:
-    """The whole scene as an MJCF string."""
+               cameras: tuple[CameraSpec, ...], arm: str = "") -> str:
+    """The whole scene as an MJCF string; `arm` is the arm's bodies (arm.py), last in the
+    worldbody so every other body, joint and mocap keeps its index."""
     sol = params.solver
     fr = params.friction
     g = params.gripper
@@ -115,6 +116,7 @@ def build_mjcf(channel: ChannelDef, pose: Pose2D, params: TwinParams,
 {jaws}
     </body>
     {flexcomp_xml(params, ROPE_START_Z, ROPE_RGBA)}
+    {arm}
   </worldbody>
   <contact>
     <exclude body1="pad_left" body2="pad_right"/>

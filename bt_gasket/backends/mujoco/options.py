@@ -29,6 +29,11 @@ def add_arguments(group: argparse._ArgumentGroup) -> None:
     group.add_argument("--twin-param", action="append", default=[], metavar="KEY=VALUE",
                        help="override a physical parameter, e.g. rope.young=1e5 (repeatable; "
                             "see docs/twin.md)")
+    group.add_argument("--arm", choices=("none", "ur5", "ur5e"), default="none",
+                       help="the UR arm carrying the twin's gripper: drawn in every render, "
+                       "and every motion's path checked for reach, joint limits, singularity "
+                       "and collision and timed at the UR's joint speeds (default: none, the "
+                       "floating hand; see docs/twin.md)")
     group.add_argument("--no-freeze", action="store_true",
                        help="step physics even when nothing can touch the rope (slower)")
 
@@ -62,6 +67,7 @@ def config_from_args(args: argparse.Namespace) -> MujocoConfig:
         freeze=not getattr(args, "no_freeze", False),
         record=getattr(args, "record", None),
         viewer=getattr(args, "viewer", False),
+        arm=getattr(args, "arm", "none") or "none",
     )
 
 

@@ -7,6 +7,7 @@ plays at real speed whatever the real-time factor was.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,13 +35,14 @@ class Recorder:
     """Captures the record camera every 1/fps simulated seconds; writes the file on close."""
 
     def __init__(self, path: str, physics: TwinPhysics, fps: float = 10.0,
-                 camera: str = "record") -> None:
+                 camera: str = "record", before: Callable[[], None] | None = None) -> None:
         import imageio.v2 as imageio
 
         self.path = check_video_path(path)
         self.physics = physics
         self.period = 1.0 / fps
         self.camera = camera
+        self.before = before  # brings what is drawn but not simulated (the arm) up to date
         self.next_time = physics.time
         if self.path.suffix.lower() == ".gif":
             self.writer = imageio.get_writer(self.path, mode="I", duration=1000 * self.period,
@@ -55,6 +57,8 @@ class Recorder:
         if now + 1e-9 < self.next_time:
             return
         self.next_time += self.period
+        if self.before is not None:
+            self.before()
         self.writer.append_data(self.physics.render(self.camera).image)
         self.frames += 1
 

@@ -1,0 +1,278 @@
+"""The UR arm in the twin: its links drawn in the scene, set from IK of the hand, and its checks.
+
+The hand stays the driven body (welded to its mocap target, as without the arm), so the
+physics is unchanged: the arm is a kinematic puppet. Each link is a capsule of the cell's
+collision model (backends/arm/cell.py, from the same DH table), drawn as a mocap body with
+no contacts; after each control period (and before each render) the joints are solved from
+the hand's pose by the analytic IK, taking the solution nearest the last joints (the branch
+the arm is on). Before a motion starts, `plan` solves its path for joints with the robot's
+own check (backends/arm/checks.py: reach, joint limits, singularity, collision with the
+table, base mount, channel and camera mount, self-collision) and refuses it with the reason
+and its FailureCode, so nothing moves; a MoveTo or Home it passes is slowed to the time the
+UR would take (joint speeds and accelerations), so robot time in the twin is the robot's.
+The mount and the cell are robot.yaml's defaults (arm/cell.py, DEFAULT_*).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import itertools
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bt_gasket.backends.arm.cell import (
+    DEFAULT_HOME_JOINTS,
+    DEFAULT_JOINT_ACCELERATION,
+    DEFAULT_MAX_JOINT_SPEED,
+    DEFAULT_MOVE_ACCELERATION,
+    DEFAULT_TCP,
+    DEFAULT_WORLD_IN_BASE,
+    LINKS,
+    Box,
+    CellModel,
+    base_in_world,
+    default_boxes,
+)
+from bt_gasket.backends.arm.checks import ArmChecks
+from bt_gasket.backends.arm.kinematics import (
+    ARMS,
+    KinematicsError,
+    frames,
+    home_joint_speed,
+    inverse,
+    joint_motion_time,
+    matrix_pose,
+)
+from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.errors import SafetyLimitError
+from bt_gasket.geometry.channels import ChannelDef, Pose2D
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from bt_gasket.backends.mujoco.physics import TwinPhysics
+
+ARM_CHOICES = ("none", "ur5", "ur5e")
+LINK_RGBA = "0.78 0.80 0.82 1"  # the UR's light grey tubes
+JOINT_RGBA = "0.20 0.42 0.70 1"  # and its blue joint caps
+FLANGE = "arm_flange"
+LIFT_Z = 0.08  # the twin's and the robot's Home lift height (motions.py, ur5/motions.py)
+
+
+def tool_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
+    """The world transform of a TCP pointing down at yaw: Rz(yaw) Rx(pi)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    t = np.eye(4)
+    t[:3, :3] = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+def channel_box(channel: ChannelDef, pose: Pose2D) -> Box:
+    """The channel body as a box: its centreline's extent plus the body width, rim high."""
+    v = np.asarray(channel.vertices, dtype=float)
+    lo = v.min(axis=0) - channel.body_width / 2
+    hi = v.max(axis=0) + channel.body_width / 2
+    cx, cy = (lo + hi) / 2
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    centre = (pose.x + c * cx - s * cy, pose.y + s * cx + c * cy, channel.height / 2)
+    return Box("channel", centre, (float(hi[0] - lo[0]), float(hi[1] - lo[1]), channel.height),
+               pose.yaw)
+
+
+def _quat_z_to(direction: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) turning +z onto direction."""
+    d = direction / max(float(np.linalg.norm(direction)), 1e-12)
+    w = 1.0 + float(d[2])
+    if w < 1e-9:  # pointing straight down: half a turn about x
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    q = np.array([w, -float(d[1]), float(d[0]), 0.0])
+    return q / float(np.linalg.norm(q))
+
+
+def _mat_quat(r: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    tr = float(np.trace(r))
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2
+        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
+    elif r[1, 1] > r[2, 2]:
+        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2
+        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
+    else:
+        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2
+        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
+    out = np.array(q)
+    return out / float(np.linalg.norm(out))
+
+
+class TwinArm:
+    """One UR arm on the default mount, following the twin's hand (see the module docstring)."""
+
+    def __init__(self, name: str, channel: ChannelDef, channel_pose: Pose2D,
+                 home: Pose) -> None:
+        if name not in ARMS:
+            raise ValueError(f"unknown arm {name!r}; expected one of {', '.join(ARM_CHOICES)}")
+        self.model = ARMS[name]
+        self.tcp = list(DEFAULT_TCP)
+        self.base = base_in_world(*DEFAULT_WORLD_IN_BASE)  # the base frame in the world
+        self.world_to_base = np.linalg.inv(self.base)
+        boxes = (*default_boxes(), channel_box(channel, channel_pose))
+        self.cell = CellModel(self.model, self.base, tuple(self.tcp), boxes)
+        self.checks = ArmChecks(self.model, self.tcp, self.cell, [(-2 * math.pi, 2 * math.pi)] * 6,
+                                0.002)
+        self.q = self.solve(home, list(DEFAULT_HOME_JOINTS))
+        self.home_q = list(self.q)
+        self.refusals = 0
+        segs = self.cell.segments(self.q)
+        self.half_lengths = [max(float(np.linalg.norm(b - a)) / 2, 1e-4) for a, b in segs]
+        self._mocap: np.ndarray | None = None
+        self._flange: int | None = None
+
+    # --- the scene ---------------------------------------------------------------------------
+
+    def mjcf(self) -> str:
+        """The arm's bodies for the worldbody: the mount, one mocap capsule per link, the flange."""
+        bx, by, bz = self.base[:3, 3]
+        parts = [f'<geom name="arm_mount" class="visual" type="cylinder" '
+                 f'pos="{bx:.4f} {by:.4f} {bz / 2:.4f}" size="0.09 {max(bz / 2, 1e-3):.4f}" '
+                 f'rgba="{JOINT_RGBA}"/>']
+        for i, ((name, radius), half) in enumerate(zip(LINKS, self.half_lengths, strict=True)):
+            rgba = JOINT_RGBA if name in ("shoulder", "elbow", "wrist 1", "wrist 2") else LINK_RGBA
+            geom = "arm_" + name.replace(" ", "_")
+            parts.append(f'<body name="arm_link{i}" mocap="true"><geom name="{geom}" '
+                         f'class="visual" type="capsule" size="{radius:.4f} {half:.4f}" '
+                         f'rgba="{rgba}"/></body>')
+        parts.append(f'<body name="{FLANGE}" mocap="true">'
+                     f'<site name="{FLANGE}" size="0.004"/></body>')
+        return "\n    ".join(parts)
+
+    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Find the arm's mocap bodies in the compiled model and pose them."""
+        import mujoco as mj
+
+        def mocap(name: str) -> int:
+            return int(model.body_mocapid[mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, name)])
+
+        self._mocap = np.array([mocap(f"arm_link{i}") for i in range(len(LINKS))])
+        self._flange = mocap(FLANGE)
+        self.pose_bodies(data)
+
+    def pose_bodies(self, data: mujoco.MjData) -> None:
+        """Write the link capsules and the flange for the current joints."""
+        if self._mocap is None or self._flange is None:
+            return
+        for k, (a, b) in zip(self._mocap, self.cell.segments(self.q), strict=True):
+            data.mocap_pos[k] = (a + b) / 2
+            data.mocap_quat[k] = _quat_z_to(b - a)
+        flange = self.base @ frames(self.model, self.q)[-1]
+        data.mocap_pos[self._flange] = flange[:3, 3]
+        data.mocap_quat[self._flange] = _mat_quat(flange[:3, :3])
+
+    def follow(self, physics: TwinPhysics) -> None:
+        """Joints from the hand's pose, on the branch nearest the last; the bodies posed."""
+        p = physics.tool.position(physics.data)
+        # a pose the arm cannot take (refused motions never lead there) keeps the last joints
+        with contextlib.suppress(KinematicsError):
+            self.q = self.solve(Pose(float(p[0]), float(p[1]), float(p[2]),
+                                     physics.tool.yaw(physics.data)), self.q)
+        self.pose_bodies(physics.data)
+
+    # --- kinematics in the world frame -------------------------------------------------------
+
+    def base_pose(self, pose: Pose) -> list[float]:
+        """A world TCP pose as the ur_rtde base-frame vector the checks take."""
+        return matrix_pose(self.world_to_base @ tool_matrix(pose.x, pose.y, pose.z, pose.yaw))
+
+    def solve(self, pose: Pose, current: Sequence[float]) -> list[float]:
+        return inverse(self.model, self.base_pose(pose), current, self.tcp)
+
+    def flange_world(self, q: Sequence[float] | None = None) -> np.ndarray:
+        return self.base @ frames(self.model, self.q if q is None else q)[-1]
+
+    # --- checking and timing a motion --------------------------------------------------------
+
+    def plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
+        """The motion as the twin should run it; SafetyLimitError (with a FailureCode) when the
+        arm cannot take its path. A MoveTo or Home comes back slowed to the UR's time."""
+        try:
+            return self._plan(motion, physics)
+        except SafetyLimitError:
+            self.refusals += 1
+            raise
+
+    def _plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
+        pos, yaw = physics.tool.commanded(physics.data)
+        here = Pose(float(pos[0]), float(pos[1]), float(pos[2]), yaw)
+        if isinstance(motion, MoveTo):
+            qs = self._line(here, motion.pose, "MoveTo target")
+            dist = math.dist(here.position, motion.pose.position)
+            duration = self._line_time(qs, dist, motion.speed)
+            return _at_speed(motion, dist, duration)
+        if isinstance(motion, Home):
+            home = physics.home_pose
+            start, lift_time, lift_dist = here, 0.0, 0.0
+            if here.z < LIFT_Z:
+                start = Pose(here.x, here.y, LIFT_Z, here.yaw)
+                qs = self._line(here, start, "Home lift")
+                lift_dist = LIFT_Z - here.z
+                lift_time = self._line_time(qs, lift_dist, motion.speed)
+                q0 = qs[-1]
+            else:
+                q0 = list(self.q)
+            qs = self._line(start, home, "Home", q0)
+            dist = math.dist(start.position, home.position)
+            dq = max(abs(a - b) for a, b in zip(q0, qs[-1], strict=True))
+            joint_speed = home_joint_speed(motion.speed, dist, dq, DEFAULT_MAX_JOINT_SPEED)
+            duration = lift_time + joint_motion_time(self.model, q0, qs[-1], joint_speed,
+                                                     DEFAULT_JOINT_ACCELERATION)
+            return _at_speed(motion, lift_dist + dist, duration)
+        if isinstance(motion, PressUntil):
+            low = Pose(here.x, here.y, max(here.z - motion.max_travel, 0.0), here.yaw)
+            self._line(here, low, "PressUntil lowest point")
+        elif isinstance(motion, Slide):
+            q = list(self.q)
+            at = here
+            for i, (x, y) in enumerate(motion.path):
+                nxt = Pose(float(x), float(y), here.z, at.yaw)
+                q = self._line(at, nxt, f"Slide path point {i}", q)[-1]
+                at = nxt
+        return motion
+
+    def _line(self, a: Pose, b: Pose, what: str, q: Sequence[float] | None = None
+              ) -> list[list[float]]:
+        return self.checks.line_joints(self.base_pose(a), self.base_pose(b),
+                                       list(self.q if q is None else q), what)
+
+    def _line_time(self, qs: list[list[float]], dist: float, speed: float) -> float:
+        """moveL's time along the solved line: the tool's trapezoid at speed and the moveL
+        acceleration, each 1 cm step no faster than its fastest joint allows."""
+        step = dist / max(len(qs) - 1, 1)
+        cruise = 0.0
+        for q0, q1 in itertools.pairwise(qs):
+            joints = max(abs(b - a) / v for a, b, v in
+                         zip(q0, q1, self.model.max_joint_speed, strict=True))
+            cruise += max(step / speed, joints)
+        acc = DEFAULT_MOVE_ACCELERATION
+        if dist >= speed * speed / acc:
+            return cruise + speed / acc
+        return max(cruise, 2 * math.sqrt(dist / acc)) if dist > 0 else cruise
+
+
+def _at_speed(motion: MoveTo | Home, dist: float, duration: float) -> MoveTo | Home:
+    """The motion with its speed lowered so the twin's constant-speed path takes duration."""
+    if dist <= 1e-9 or duration <= 0:
+        return motion
+    return dataclasses.replace(motion, speed=min(motion.speed, dist / duration))
+
+
+def make_arm(name: str, channel: ChannelDef, channel_pose: Pose2D, home: Pose) -> TwinArm | None:
+    """The twin's arm for `--arm NAME` (None for "none")."""
+    return None if name == "none" else TwinArm(name, channel, channel_pose, home)
