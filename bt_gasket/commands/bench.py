@@ -8,7 +8,7 @@ import json
 
 from bt_gasket.commands import at_least
 
-SUITES = ("executive", "twin", "perception", "trials")
+SUITES = ("executive", "twin", "perception", "trials", "arm")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
