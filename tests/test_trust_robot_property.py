@@ -188,8 +188,8 @@ def motion_unsafe(motion: Motion, config: RobotConfig) -> bool:
         inside = all(b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax for x, y in motion.path)
         return not (motion.path and inside and 0 < motion.down_force_n <= lim.max_force_n
                     and 0 < motion.speed <= lim.max_slide_speed)
-    if isinstance(motion, Home):
-        return not 0 < motion.speed <= lim.max_joint_speed
+    if isinstance(motion, Home):  # the tool's speed, m/s
+        return not 0 < motion.speed <= lim.max_speed
     return False
 
 

@@ -20,6 +20,7 @@ rtde_io = pytest.importorskip("rtde_io")
 import py_trees  # noqa: E402
 from rtde_mocks import driven_mocks  # noqa: E402
 
+from bt_gasket.backends.arm.kinematics import forward  # noqa: E402
 from bt_gasket.backends.base import (  # noqa: E402
     Backend,
     Grasp,
@@ -111,10 +112,18 @@ def test_move_to_sends_async_move_l_in_the_base_frame_and_waits_for_arrival() ->
 
 def test_home_is_an_async_move_j_to_the_configured_joints() -> None:
     backend, ifaces = make_backend()
-    status, _, _ = run_motion(backend, Home(speed=0.5))
+    run_motion(backend, MoveTo(Pose(0.0, 0.0, 0.2), 0.2))
+    q0, start = backend._link.joints(), backend._link.pose()  # type: ignore[union-attr]
+    status, _, _ = run_motion(backend, Home(speed=0.1))
     assert status == Status.SUCCESS
     (q, speed, _, asynchronous), _ = ifaces.control.moveJ.call_args
-    assert q == list(backend.config.home_joints) and speed == 0.5 and asynchronous is True
+    assert q == list(backend.config.home_joints) and asynchronous is True
+    # Home's speed is the tool's, m/s: the widest joint turns in the time the tool would take
+    # straight to home at 0.1 m/s (so a Home takes the same robot time as on the twin)
+    home = forward(backend.config.arm_model, q, backend.config.tcp_offset)[:3, 3]
+    dq = max(abs(a - b) for a, b in zip(q0, q, strict=True))
+    assert speed == pytest.approx(dq / (math.dist(start[:3], home) / 0.1))
+    assert 0 < speed < backend.config.limits.max_joint_speed
 
 
 @pytest.mark.parametrize("motion, message", [
@@ -125,7 +134,7 @@ def test_home_is_an_async_move_j_to_the_configured_joints() -> None:
     (PressUntil(speed=0.05), "limits.max_press_speed"),
     (Slide.along([(0.0, 0.0), (0.7, 0.0)]), "Slide path point 1"),
     (Slide.along([(0.0, 0.0)], down_force_n=200.0), "limits.max_force_n"),
-    (Home(speed=2.0), "limits.max_joint_speed"),
+    (Home(speed=0.5), "limits.max_speed"),
 ])
 def test_unsafe_motion_is_refused_before_any_command(motion: Motion, message: str) -> None:
     backend, ifaces = make_backend()

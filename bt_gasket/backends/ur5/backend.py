@@ -71,12 +71,12 @@ def robot_tool(config: RobotConfig) -> ToolSpec:
     g, lim = config.gripper, config.limits
     return ToolSpec(
         jaw_open_width=g.open_width_m, jaw_stroke=g.stroke_m,
-        max_speed=lim.max_speed, max_home_speed=lim.max_joint_speed,
+        max_speed=lim.max_speed, max_home_speed=lim.max_speed,
         max_press_speed=lim.max_press_speed, max_slide_speed=lim.max_slide_speed,
         max_force_n=lim.max_force_n, max_press_travel=lim.max_press_travel,
         setting_names=(
             ("jaw_open_width", "gripper.open_width_m"), ("jaw_stroke", "gripper.stroke_m"),
-            ("max_speed", "limits.max_speed"), ("max_home_speed", "limits.max_joint_speed"),
+            ("max_speed", "limits.max_speed"), ("max_home_speed", "limits.max_speed"),
             ("max_press_speed", "limits.max_press_speed"),
             ("max_slide_speed", "limits.max_slide_speed"),
             ("max_force_n", "limits.max_force_n"),

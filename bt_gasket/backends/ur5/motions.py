@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from py_trees.common import Status
 
+from bt_gasket.backends.arm.kinematics import forward, home_joint_speed
 from bt_gasket.backends.base import MotionHandleBase, Pose
 from bt_gasket.backends.ur5.config import RobotConfig
 from bt_gasket.backends.ur5.frames import CellFrames
@@ -131,14 +132,20 @@ class MoveHome(UrMotion):
     def __init__(self, ctx: MotionContext, speed: float, lift: list[float] | None = None
                  ) -> None:
         super().__init__(ctx)
-        self.q = list(ctx.config.home_joints)
-        self.speed = speed
+        cfg = ctx.config
+        self.q = list(cfg.home_joints)
         self.lift = lift
-        self.lift_speed = min(speed, ctx.config.limits.max_speed)
+        # Home's speed is the tool's (m/s), as on the twin: the lift runs at it, and the moveJ
+        # turns its widest joint in the time the tool would take straight to home at it
+        self.lift_speed = min(speed, cfg.limits.max_speed)
         self.phase = "lift" if lift is not None else "joints"
         dq = max(abs(a - b) for a, b in zip(ctx.link.joints(), self.q, strict=True))
+        start = lift if lift is not None else ctx.link.pose()
+        home = forward(cfg.arm_model, self.q, cfg.tcp_offset)[:3, 3]
+        self.speed = home_joint_speed(speed, math.dist(start[:3], home), dq,
+                                      cfg.limits.max_joint_speed)
         rise = math.dist(ctx.link.pose()[:3], lift[:3]) if lift is not None else 0.0
-        self.timeout = (2.0 * (dq / speed + speed / ctx.config.limits.joint_acceleration)
+        self.timeout = (2.0 * (dq / self.speed + self.speed / cfg.limits.joint_acceleration)
                         + 2.0 * rise / self.lift_speed + 2.0)
 
     def begin(self) -> None:

@@ -82,8 +82,8 @@ class SafetyEnvelope:
 
     def home(self, motion: Home, here: Here = None, lift: list[float] | None = None) -> None:
         """Home's joints, and on the way there: a straight lift first when given, then moveJ."""
-        _cap("Home speed", motion.speed, self.limits.max_joint_speed, "limits.max_joint_speed",
-             "rad/s")
+        # the tool's speed, m/s (MoveHome turns it into moveJ's joint speed, under its cap)
+        _cap("Home speed", motion.speed, self.limits.max_speed, "limits.max_speed", "m/s")
         q = self.config.home_joints
         if not all(math.isfinite(a) and abs(a) <= JOINT_LIMIT_RAD for a in q):
             raise SafetyLimitError(f"home_joints {list(q)} must be finite radians within the "
