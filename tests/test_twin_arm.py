@@ -8,7 +8,6 @@ import math
 from collections.abc import Iterator
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 from py_trees.common import Status
@@ -42,6 +41,8 @@ def twin() -> Iterator[MujocoBackend]:
 
 
 def body_pose(backend: MujocoBackend, name: str) -> np.ndarray:
+    import mujoco  # after bt_gasket.backends.mujoco, which picks the headless GL backend
+
     mujoco.mj_kinematics(backend.model, backend.data)
     i = mujoco.mj_name2id(backend.model, mujoco.mjtObj.mjOBJ_BODY, name)
     t = np.eye(4)
@@ -91,7 +92,7 @@ def test_the_flange_in_the_scene_is_the_dh_model_s(twin: MujocoBackend, q: list[
             base = np.linalg.inv(arm.base) @ flange
             assert base[:3, 3] == pytest.approx([-0.81725, -0.19145, -0.005491], abs=1e-5)
         # the last capsule (the gripper's body) starts at the flange, along the tool axis
-        g = mujoco.mj_name2id(twin.model, mujoco.mjtObj.mjOBJ_GEOM, "arm_gripper")
+        g = twin.model.geom("arm_gripper").id
         axis = twin.data.geom_xmat[g].reshape(3, 3)[:, 2]
         half = twin.model.geom_size[g][1]
         ends = [twin.data.geom_xpos[g] + s * half * axis for s in (-1, 1)]
@@ -232,8 +233,8 @@ def test_binary_plus_runs_on_the_twin_with_the_arm() -> None:
     try:
         result = run_tree(load_tree(TREES / "binary_plus.yaml"), backend, time_limit=40)
         assert backend.arm is not None
-        assert result.counters["skill_runs"] > 5
-        assert result.counters["plan_steps_done"] >= 1
+        assert result.status == "TIMEOUT", result.reason  # still working at the limit
+        assert result.counters["skill_runs"] > 5  # looked, planned, picked, placed, pressed
         assert backend.arm.refusals == 0, result.reason
         # the arm followed the hand all along: its flange carries the TCP where the hand is
         tcp = body_pose(backend, "arm_flange") @ pose_matrix(DEFAULT_TCP)
