@@ -11,6 +11,8 @@ pixels the arm covers and whether perception's estimates change with the arm in 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
 from typing import Any
 
@@ -95,6 +97,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for seed in range(args.seed, args.seed + n):
             pair = {arm: _one(TREE, channel, seed, arm, limit) for arm in ARMS}
             out["runs"][f"{channel}/{seed}"] = pair
+            print(json.dumps({f"{channel}/{seed}": pair}), file=sys.stderr, flush=True)
             for arm in ARMS:
                 cpu[arm] += pair[arm]["cpu_s"]
                 sim[arm] += pair[arm]["sim_s"]
