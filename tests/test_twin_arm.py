@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -259,3 +261,12 @@ def test_the_arm_is_in_the_renders_and_out_of_the_overhead_look_from_home() -> N
     finally:
         hand.close()
         arm.close()
+
+
+def test_an_unknown_arm_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, "-m", "bt_gasket.cli", "run",
+                           str(TREES / "binary_plus.yaml"), "--arm", "ur10", "--no-live"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert "--arm" in lines[-1] and "ur10" in lines[-1]
