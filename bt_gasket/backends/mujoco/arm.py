@@ -60,6 +60,7 @@ ARM_CHOICES = ("none", "ur5", "ur5e")
 LINK_RGBA = "0.78 0.80 0.82 1"  # the UR's light grey tubes
 JOINT_RGBA = "0.20 0.42 0.70 1"  # and its blue joint caps
 FLANGE = "arm_flange"
+FOLLOW_PERIOD = 0.1  # s of simulated time between two IK solves of the hand (renders: always)
 LIFT_Z = 0.08  # the twin's and the robot's Home lift height (motions.py, ur5/motions.py)
 
 
@@ -135,6 +136,8 @@ class TwinArm:
         self.half_lengths = [max(float(np.linalg.norm(b - a)) / 2, 1e-4) for a, b in segs]
         self._mocap: np.ndarray | None = None
         self._flange: int | None = None
+        self._solved_at = -math.inf
+        self._solved_pose: tuple[float, float, float, float] | None = None
 
     # --- the scene ---------------------------------------------------------------------------
 
@@ -176,13 +179,24 @@ class TwinArm:
         data.mocap_pos[self._flange] = flange[:3, 3]
         data.mocap_quat[self._flange] = _mat_quat(flange[:3, :3])
 
-    def follow(self, physics: TwinPhysics) -> None:
-        """Joints from the hand's pose, on the branch nearest the last; the bodies posed."""
+    def follow(self, physics: TwinPhysics, render: bool = False) -> None:
+        """Joints from the hand's pose, on the branch nearest the last; the bodies posed.
+
+        The arm only shows in renders, so between them it is solved every FOLLOW_PERIOD of
+        simulated time (often enough to stay on its branch: the hand moves at most 5 cm
+        meanwhile), and never for a hand that has not moved; a render solves it at once."""
+        now = physics.time
+        if not render and now - self._solved_at < FOLLOW_PERIOD:
+            return
+        self._solved_at = now
         p = physics.tool.position(physics.data)
+        pose = (float(p[0]), float(p[1]), float(p[2]), physics.tool.yaw(physics.data))
+        if pose == self._solved_pose:
+            return
+        self._solved_pose = pose
         # a pose the arm cannot take (refused motions never lead there) keeps the last joints
         with contextlib.suppress(KinematicsError):
-            self.q = self.solve(Pose(float(p[0]), float(p[1]), float(p[2]),
-                                     physics.tool.yaw(physics.data)), self.q)
+            self.q = self.solve(Pose(*pose), self.q)
         self.pose_bodies(physics.data)
 
     # --- kinematics in the world frame -------------------------------------------------------

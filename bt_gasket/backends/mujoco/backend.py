@@ -128,7 +128,7 @@ class MujocoBackend:
             from bt_gasket.backends.mujoco.record import Recorder
 
             self._recorder = Recorder(record, self.physics, fps=record_fps,
-                                      before=self._follow_arm)
+                                      before=self._pose_arm)
         self._viewer = None
         if viewer:
             from bt_gasket.backends.mujoco.record import open_viewer
@@ -218,8 +218,12 @@ class MujocoBackend:
         if self.arm is not None:
             self.arm.follow(self.physics)
 
+    def _pose_arm(self) -> None:
+        if self.arm is not None:
+            self.arm.follow(self.physics, render=True)
+
     def capture(self, camera: str = "overhead") -> Frame:
-        self._follow_arm()
+        self._pose_arm()
         try:
             return self.physics.render(camera)
         except ValueError as exc:
