@@ -107,6 +107,7 @@ def test_the_flange_in_the_scene_is_the_dh_model_s(twin: MujocoBackend, q: list[
 def test_the_arm_carries_the_hand_at_the_tcp_offset(twin: MujocoBackend) -> None:
     status, _ = run_motion(twin, MoveTo(Pose(0.12, 0.05, 0.12, 0.6), speed=0.2))
     assert status == Status.SUCCESS
+    twin.capture("overhead")  # a render poses the arm where the hand is now
     tcp = body_pose(twin, "arm_flange") @ pose_matrix(DEFAULT_TCP)
     hand = twin.tcp_pose()
     assert tcp[:3, 3] == pytest.approx(hand.position, abs=1e-3)
@@ -145,8 +146,10 @@ def test_a_move_takes_the_robot_s_time(twin: MujocoBackend) -> None:
 def test_a_turn_of_the_wrist_is_timed_at_the_joint_speed_limit(twin: MujocoBackend) -> None:
     """A short move with a large yaw: wrist 3 at the UR5's 180 deg/s bounds its time."""
     run_motion(twin, MoveTo(Pose(0.0, 0.0, 0.15, 0.0), speed=0.2))
+    twin.capture("overhead")  # a render solves the arm for the hand's pose now
     start = list(twin.arm.q) if twin.arm is not None else []
     _, took = run_motion(twin, MoveTo(Pose(0.0, 0.0, 0.16, 1.5), speed=0.2))
+    twin.capture("overhead")
     assert twin.arm is not None
     turned = max(abs(a - b) for a, b in zip(start, twin.arm.q, strict=True))
     assert turned == pytest.approx(1.5, abs=0.02)
@@ -187,6 +190,7 @@ def test_home_is_checked_and_timed_as_the_robot_s_move_j(twin: MujocoBackend) ->
     status, took = run_motion(twin, Home(speed=0.25))
     assert status == Status.SUCCESS
     assert twin.tcp_pose().position == pytest.approx(HOME.position, abs=2e-3)
+    twin.capture("overhead")
     assert twin.arm is not None
     assert twin.arm.q == pytest.approx(twin.arm.home_q, abs=1e-3)  # the same branch as it left
     # lift 4 cm, then a moveJ no faster than the tool's straight line at 0.25 m/s
@@ -239,6 +243,7 @@ def test_binary_plus_runs_on_the_twin_with_the_arm() -> None:
         assert result.counters["skill_runs"] > 5  # looked, planned, picked, placed, pressed
         assert backend.arm.refusals == 0, result.reason
         # the arm followed the hand all along: its flange carries the TCP where the hand is
+        backend.capture("overhead")
         tcp = body_pose(backend, "arm_flange") @ pose_matrix(DEFAULT_TCP)
         assert tcp[:3, 3] == pytest.approx(backend.tcp_pose().position, abs=2e-3)
     finally:

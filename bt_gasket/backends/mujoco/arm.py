@@ -223,6 +223,7 @@ class TwinArm:
             raise
 
     def _plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
+        self.follow(physics, render=True)  # the joints the path starts from, solved now
         pos, yaw = physics.tool.commanded(physics.data)
         here = Pose(float(pos[0]), float(pos[1]), float(pos[2]), yaw)
         if isinstance(motion, MoveTo):
