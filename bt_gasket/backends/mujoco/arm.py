@@ -50,6 +50,7 @@ from bt_gasket.backends.arm.kinematics import (
 from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Slide
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
+from bt_gasket.geometry.frames import wrap_angle
 
 if TYPE_CHECKING:
     import mujoco
@@ -71,6 +72,11 @@ def tool_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     t[:3, :3] = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
     t[:3, 3] = (x, y, z)
     return t
+
+
+def fold_yaw(yaw: float) -> float:
+    """yaw + k pi in [-pi/2, pi/2) (ur5/frames.py's CellFrames.fold_yaw with neutral 0)."""
+    return (wrap_angle(yaw + math.pi / 2) % math.pi) - math.pi / 2
 
 
 def channel_box(channel: ChannelDef, pose: Pose2D) -> Box:
@@ -202,8 +208,11 @@ class TwinArm:
     # --- kinematics in the world frame -------------------------------------------------------
 
     def base_pose(self, pose: Pose) -> list[float]:
-        """A world TCP pose as the ur_rtde base-frame vector the checks take."""
-        return matrix_pose(self.world_to_base @ tool_matrix(pose.x, pose.y, pose.z, pose.yaw))
+        """A world TCP pose as the ur_rtde base-frame vector the checks take, its yaw folded
+        as the robot folds it (the jaws are symmetric: yaw + k pi within 90 degrees of the
+        neutral 0), so wrist 3 stays near home's angle however far the hand's yaw winds."""
+        yaw = fold_yaw(pose.yaw)
+        return matrix_pose(self.world_to_base @ tool_matrix(pose.x, pose.y, pose.z, yaw))
 
     def solve(self, pose: Pose, current: Sequence[float]) -> list[float]:
         return inverse(self.model, self.base_pose(pose), current, self.tcp)
