@@ -275,3 +275,18 @@ def test_an_unknown_arm_is_one_line_and_exit_2(tmp_path: Path) -> None:
     assert done.returncode == 2 and "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()
     assert "--arm" in lines[-1] and "ur10" in lines[-1]
+
+
+def test_a_hand_yaw_that_winds_on_does_not_wind_the_wrist_past_its_limit(
+        twin: MujocoBackend) -> None:
+    """The robot folds a target's yaw by whole half turns (symmetric jaws); the twin's arm
+    too, so eight moves turning the hand 1 rad each way (8 rad in all) and Home pass."""
+    assert twin.arm is not None
+    refused = twin.arm.refusals
+    for k in range(1, 9):
+        status, _ = run_motion(twin, MoveTo(Pose(0.05 * (k % 2), 0.0, 0.15, 1.0 * k), speed=0.5))
+        assert status == Status.SUCCESS
+    twin.capture("overhead")
+    assert abs(twin.arm.q[5]) < math.pi  # far from its +-2 pi limit after 8 rad of yaw
+    status, _ = run_motion(twin, Home(speed=0.25))
+    assert status == Status.SUCCESS and twin.arm.refusals == refused

@@ -40,12 +40,16 @@ from bt_gasket.backends.arm.cell import (
 from bt_gasket.backends.arm.checks import ArmChecks
 from bt_gasket.backends.arm.kinematics import (
     ARMS,
+    TWO_PI,
     KinematicsError,
     frames,
     home_joint_speed,
     inverse,
+    inverse_all,
     joint_motion_time,
     matrix_pose,
+    pose_matrix,
+    rigid_inverse,
 )
 from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Slide
 from bt_gasket.errors import SafetyLimitError
@@ -215,7 +219,21 @@ class TwinArm:
         return matrix_pose(self.world_to_base @ tool_matrix(pose.x, pose.y, pose.z, yaw))
 
     def solve(self, pose: Pose, current: Sequence[float]) -> list[float]:
-        return inverse(self.model, self.base_pose(pose), current, self.tcp)
+        """Joints for a world TCP pose on the branch of `current`. The branch is chosen on the
+        first five joints: the fold turns wrist 3 by half a turn whenever the hand's yaw
+        crosses 90 degrees, which must not count as a change of branch."""
+        target = pose_matrix(self.base_pose(pose)) @ rigid_inverse(pose_matrix(self.tcp))
+        sols = inverse_all(self.model, target, q6_free=float(current[5]))
+        if not sols:  # the reach reason, worded as the robot's
+            return inverse(self.model, self.base_pose(pose), current, self.tcp)
+        best: list[float] = []
+        best_cost = math.inf
+        for sol in sols:
+            q = [a + round((c - a) / TWO_PI) * TWO_PI for a, c in zip(sol, current, strict=True)]
+            cost = max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True))
+            if cost < best_cost:
+                best, best_cost = q, cost
+        return best
 
     def flange_world(self, q: Sequence[float] | None = None) -> np.ndarray:
         return self.base @ frames(self.model, self.q if q is None else q)[-1]
