@@ -25,28 +25,29 @@ and the tree below uses it as the recovery of the Binary+ middle point:
 The example runs the same scene twice, once with the shipped `local_recovery` in that slot
 and once with `roll_in`, and prints the two runs side by side:
 
-    python examples/custom_recovery.py                 # straight channel, seed 0
+    python examples/custom_recovery.py                 # straight channel, seed 3
     python examples/custom_recovery.py --channel curved --seed 2 --only roll_in
 
-Expected output (straight channel, seed 0; the numbers vary with the twin's parameters):
+Expected output (straight channel, seed 3; the numbers vary with the twin's parameters):
 
-    scene: straight channel, seed 0; tree: Binary+ middle, then the recovery below
+    scene: straight channel, seed 3; tree: Binary+ middle, then the recovery below
                               local_recovery         roll_in
     status                           FAILURE         SUCCESS
-    twin time                         66.5 s          36.2 s
+    twin time                         70.2 s          40.1 s
     roll_in ran                            0               1
-    middle 10 cm: aligned               0.58            1.00
-    middle 10 cm: inserted              0.00            1.00
-    whole gasket: aligned               0.16            0.41
-    whole gasket: inserted              0.00            0.15
-    local_recovery: check_seated: not seated at s=0.500: contact +10.7 mm from seated; gasket
-        3.0 mm off the channel but crossing it at an angle
+    middle 10 cm: aligned               0.47            1.00
+    middle 10 cm: inserted              0.00            0.83
+    whole gasket: aligned               0.49            0.68
+    whole gasket: inserted              0.00            0.12
+    local_recovery: check_seated: not seated at s=0.500: contact +11.5 mm from seated; gasket
+        10.6 mm off the channel
 
-RollIn is not a cure-all, and other scenes show it: on straight seed 2 the first press seats
-the middle and neither recovery runs; on straight seed 1 the middle lies 10 mm beside the
-channel along the whole span, so RollIn refuses (nothing to roll in from: that needs a
-re-place) and both runs fail; on straight seed 3 and curved seed 0 both fail too (on seed 3
-the roll meets 120 N, a protective stop).
+RollIn is not a cure-all, and other scenes show it (straight channel, the twin's default
+121-vertex rope with bend hysteresis): on seeds 0, 1 and 2 the shipped recovery passes the
+check (seed 0: middle 10 cm inserted 0.28 against 0.71 with RollIn, which runs there and
+seats more); on seed 8 RollIn rescues the middle as on seed 3; on seed 7 both runs fail; on
+seed 6 the RollIn run fails without RollIn ever running, so the two runs of one scene are not
+always the same up to the recovery slot.
 
 Only the middle is placed, so the whole gasket's shares stay low even when it seats: the
 example shows how a user's behaviour slots into a tree, not a whole assembly.
@@ -260,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="The tree is in this file (TREE); it includes trees/common.yaml.")
     parser.add_argument("--channel", choices=("straight", "curved", "trapezoid"),
                         default="straight", help="the twin's channel (default: straight)")
-    parser.add_argument("--seed", type=int, default=0, help="scene seed (default: 0)")
+    parser.add_argument("--seed", type=int, default=3, help="scene seed (default: 3)")
     parser.add_argument("--only", choices=tuple(SLOTS), default=None,
                         help="run only this recovery (default: both, side by side)")
     parser.add_argument("--time-limit", type=float, default=120.0,

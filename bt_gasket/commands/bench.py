@@ -12,7 +12,8 @@ SUITES = ("executive", "twin", "perception", "trials", "policy", "arm")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="measure speed: executive, twin, perception, trials, policy, arm")
+    p = sub.add_parser("bench", help="measure speed: executive, twin, perception, trials, "
+                       "policy, arm")
     p.add_argument("suite", choices=SUITES)
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
