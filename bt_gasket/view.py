@@ -131,7 +131,8 @@ def rows_to_show(rows: Sequence[Row], max_rows: int) -> list[int]:
     First the RUNNING path from the root to the running leaf (what the robot is doing), then
     the most recent failures (with their ancestors, so each sits in its place), then the other
     ticked nodes and the idle ones in tree order, until the budget is spent. When even the
-    RUNNING path is longer than the budget, its deepest rows win: the running leaf shows.
+    RUNNING path is longer than the budget, the root and the path's deepest rows win: the
+    running leaf shows, and the root says which tree it is.
     """
     if len(rows) <= max_rows:
         return list(range(len(rows)))
@@ -149,6 +150,8 @@ def rows_to_show(rows: Sequence[Row], max_rows: int) -> list[int]:
             keep.extend(chain)
 
     path = sorted(running_path(rows))
+    if len(path) > budget >= 2:
+        path = [path[0], *path[-(budget - 1):]]
     for i in path[-budget:]:
         chosen.add(i)
     failures = [i for i, r in enumerate(rows) if r.status == "FAILURE"]

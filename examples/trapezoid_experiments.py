@@ -25,6 +25,9 @@ from bt_gasket.bench.scripted import across, run_motion
 from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import Pose2D, channel_def
 
+# These experiments are the corner study of the 41-vertex elastic rope (the twin's default
+# before issue 12; the vertex numbers below name its vertices), so they build that rope.
+COARSE = {"rope.vertices": 41, "rope.young": 1.0e6, "rope.yield_curvature": 0.0}
 LONG_MIDDLE = 5 / 26.5  # perimeter fraction of the long side's middle (10 in of 26.5 in)
 
 
@@ -35,7 +38,7 @@ def mouth() -> None:
     for name, z in (("seated", ch.height - ch.depth + 0.0065), ("on the mouth",
                                                                 ch.height + 0.0014)):
         with MujocoBackend("trapezoid", 0, channel_pose=pose, gasket_xy=xy, gasket_z=z,
-                           freeze=False) as twin:
+                           freeze=False, overrides=COARSE) as twin:
             settled = twin.settle_time
             twin.advance(3.0)
             s = judge(twin)
@@ -100,7 +103,7 @@ def least_turn_vertex(twin: MujocoBackend) -> tuple[int, float]:
 def anchor(seeds: list[int]) -> None:
     for seed in seeds:
         for label in ("gasket middle", "least turn"):
-            with MujocoBackend("trapezoid", seed) as twin:
+            with MujocoBackend("trapezoid", seed, overrides=COARSE) as twin:
                 if label == "gasket middle":
                     vertex = 20
                     turn = turn_to_long_middle(twin, vertex)

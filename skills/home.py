@@ -16,8 +16,8 @@ class Home(MotionSkill):
 
     class Params(BaseModel):
         model_config = ConfigDict(extra="forbid")
-        speed: float = Field(speeds.HOME, gt=0, le=1.0, description="m/s on the twin, rad/s "
-                             "of joint speed on the UR5")
+        speed: float = Field(speeds.HOME, gt=0, le=1.0, description="tool speed, m/s, on both "
+                             "backends (the UR5's moveJ takes as long)")
 
     params: Params
 

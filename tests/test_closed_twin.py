@@ -2,8 +2,9 @@
 laid in the trapezoid, the corner check with its bounded recovery, and the closed tree's first
 seconds on the trapezoid and the filleted rectangle through `bt-gasket run`.
 
-Default twin (41 vertices) for speed: each test is a few seconds to half a minute of twin
-time. The whole trees on the fine rope are measured in docs/results.md, not here.
+The 41-vertex elastic rope (the twin's default before issue 12) for speed: each test is a few
+seconds to half a minute of twin time. The whole trees on the fine rope are measured in
+docs/results.md, not here.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from bt_gasket.tree import load_tree_string
 pytestmark = pytest.mark.twin
 POSE = Pose2D(0.0, -0.05, 0.1)  # in view of the camera
 ROPE = 0.55  # m: shorter than the 673 mm perimeter, so perception sees both ends
+# The scene was built and checked on the 41-vertex elastic rope (the default before issue 12).
+COARSE = {"rope.vertices": 41, "rope.young": 1.0e6, "rope.yield_curvature": 0.0}
 CORNER1 = 10 * INCH  # m along the perimeter from corner 0: the long side ends there
 
 
@@ -36,7 +39,7 @@ def laid_scene() -> MujocoBackend:
     xy = along_channel(ch, POSE, 41, ROPE, start_s=start)
     return MujocoBackend("trapezoid", 0, channel_pose=POSE, gasket_xy=xy,
                          gasket_z=ch.height + 0.0014,
-                         overrides={"rope.length": ROPE}, freeze=False)
+                         overrides={"rope.length": ROPE, **COARSE}, freeze=False)
 
 
 def run(body: str, twin: MujocoBackend, limit: float = 60.0):

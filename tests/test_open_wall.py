@@ -16,7 +16,7 @@ import pytest
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.executive import RunResult, run_tree
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.geometry.paths import Polyline, resample
@@ -26,7 +26,11 @@ from bt_gasket.tree import load_tree_string
 TREES = Path(__file__).resolve().parent.parent / "trees"
 SPEC = channel_def("straight")
 HALF = SPEC.body_width / 2
-ROPE = TwinParams().rope
+# The wall scenes were built and checked on the 41-vertex elastic rope (the default before
+# issue 12; its vertex indices below name stretches of it), so they keep it.
+PARAMS = with_overrides(TwinParams(), {"rope.vertices": 41, "rope.young": 1.0e6,
+                                       "rope.yield_curvature": 0.0})
+ROPE = PARAMS.rope
 YAWS = tuple(math.radians(y) for y in (0, 30, -30, 55, -55))
 
 
@@ -100,7 +104,7 @@ AT = "{gasket_s: 0.5, channel_s: 0.5}"
 
 @pytest.mark.twin
 def test_roll_off_wall_drags_the_rope_off_so_the_pick_can_be_made() -> None:
-    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0),
+    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0), params=PARAMS,
                        gasket_xy=along_the_wall()) as twin:
         result, failure = run(twin, "look_all: {}", f"pick_place: {AT}")
         assert result.status == "FAILURE" and failure is not None
@@ -115,7 +119,7 @@ def test_roll_off_wall_drags_the_rope_off_so_the_pick_can_be_made() -> None:
 
 @pytest.mark.twin
 def test_relay_picks_further_along_and_the_point_is_then_placed() -> None:
-    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0),
+    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0), params=PARAMS,
                        gasket_xy=along_the_wall_then_away()) as twin:
         result, failure = run(twin, "look_all: {}", f"pick_place: {AT}")
         assert failure is not None and failure.code == bb.FailureCode.WALL_BLOCKED, failure
@@ -128,7 +132,7 @@ def test_relay_picks_further_along_and_the_point_is_then_placed() -> None:
 
 @pytest.mark.twin
 def test_the_shipped_pick_subtree_takes_a_way_out_of_the_wall() -> None:
-    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0),
+    with MujocoBackend("straight", 0, channel_pose=(0.0, 0.0, 0.0), params=PARAMS,
                        gasket_xy=along_the_wall()) as twin:
         root = load_tree_string(
             "version: 1\ninclude: [common.yaml]\nroot:\n  sequence:\n    children:\n"

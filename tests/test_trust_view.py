@@ -107,8 +107,9 @@ def running_leaf(model: TreeModel, index: int) -> list[StatusChange]:
 @pytest.mark.parametrize(("width", "height"), [(60, 15), (80, 24)])
 def test_a_small_terminal_shows_the_running_leaf_and_the_latest_failures(width,
                                                                          height) -> None:
-    # binary.yaml: binary_plus nests deeper (its corners branch) than 15 lines can show
-    model = TreeModel.from_root(load_tree(TREES / "binary.yaml"))
+    # the open-loop tree: the recovery trees nest deeper (pick, wall escapes, corners) than
+    # 24 lines can show with failures beside the running path
+    model = TreeModel.from_root(load_tree(TREES / "binary_open_loop.yaml"))
     parents = {r.parent for r in model.rows}
     leaves = [i for i in range(len(model.rows)) if i not in parents]
     leaf = leaves[len(leaves) * 2 // 3]  # deep in the tree, far past the first screen

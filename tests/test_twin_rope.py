@@ -11,13 +11,11 @@ import pytest
 from bt_gasket.backends.mujoco import MujocoBackend
 from bt_gasket.backends.mujoco.params import SOFT_SECTION, TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
-from bt_gasket.bench.rope_calibration import droop as grid_droop
 from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
 
 pytestmark = pytest.mark.twin
 
-OLD = {"rope.vertices": 41, "rope.young": 1.0e6}  # the rope before issue 12
 
 
 def test_the_rope_follows_the_tightest_bend_of_every_channel() -> None:
@@ -38,7 +36,7 @@ def test_the_rope_follows_the_tightest_bend_of_every_channel() -> None:
 
 
 def test_the_rope_droops_as_the_41_vertex_rope_did() -> None:
-    before = grid_droop(with_overrides(TwinParams(), OLD))  # grid flexcomp: 12.09 cm over 20 cm
+    before = 0.120907  # the 41-vertex grid flexcomp's droop over 20 cm, E 1e6, soft edges
     assert droop(TwinParams()) == pytest.approx(before, rel=0.05)
     # and at the old modulus it would not: its edges no longer stretch (10.97 cm)
     assert droop(with_overrides(TwinParams(), {"rope.young": 1.0e6})) < before * 0.95

@@ -38,6 +38,9 @@ __all__ = ["LENGTH_TOLERANCE", "SHEAR_TOLERANCE_DEG", "WIDTH_TOLERANCE", "Channe
 LENGTH_TOLERANCE = 0.04  # share of the footprint's long side
 WIDTH_TOLERANCE = 0.08  # share of its short side
 MIN_TOLERANCE_M = 0.003  # at least this, for a short or narrow footprint
+# Past this share of the outline hidden (under the gasket or an object) the width is not
+# checked: one long side of a bar is 40-45 % of its outline
+HIDDEN_OUTLINE = 0.25
 SHEAR_TOLERANCE_DEG = 1.0
 
 
@@ -53,19 +56,25 @@ class ChannelFit:
     angle_tol_deg: float = SHEAR_TOLERANCE_DEG
     converged: bool = True
     angles_checked: bool = True  # a closed channel's corners; an open one has none
+    # False when the gasket or an object hides so much of the outline (a rope lying along a
+    # wall hides that whole side) that the fit cannot see the width: it would stretch into
+    # the hidden side and refuse a right camera model
+    width_checked: bool = True
 
     @property
     def ok(self) -> bool:
-        return self.converged and abs(self.length_mm) <= self.length_tol_mm and abs(
-            self.width_mm) <= self.width_tol_mm and (
+        return self.converged and abs(self.length_mm) <= self.length_tol_mm and (
+            not self.width_checked or abs(self.width_mm) <= self.width_tol_mm) and (
             not self.angles_checked or abs(self.angle_deg) <= self.angle_tol_deg)
 
     def summary(self) -> str:
         if not self.converged:
             return "the affine check did not converge"
         angle = f"tolerance {self.angle_tol_deg:.1f}" if self.angles_checked else "not checked"
+        width = (f"tolerance {self.width_tol_mm:.1f}" if self.width_checked
+                 else "not checked: its outline is hidden")
         return (f"length {self.length_mm:+.1f} mm (tolerance {self.length_tol_mm:.1f}), width "
-                f"{self.width_mm:+.1f} mm (tolerance {self.width_tol_mm:.1f}), corner angles "
+                f"{self.width_mm:+.1f} mm ({width}), corner angles "
                 f"{self.angle_deg:+.2f} deg ({angle})")
 
 
@@ -97,6 +106,10 @@ def channel_fit(template: Template, pose: Pose2D, camera: CameraModel, image: np
     observed_f /= max(float(observed_f.max()), 1.0)  # ECC ignores the scale; kept for range
     # unknown pixels and a margin around them: their blur reaches into the known ones
     margin = 1 - cv2.dilate(unknown.astype(np.uint8), np.ones((7, 7), np.uint8))
+    outline = cv2.morphologyEx((rendered > 127).astype(np.uint8), cv2.MORPH_GRADIENT,
+                               np.ones((3, 3), np.uint8)) > 0
+    hidden = float(np.count_nonzero(outline & (margin == 0))) / max(
+        int(np.count_nonzero(outline)), 1)
     # on the half-size level, as the rigid refinement: four times cheaper, the same stretch
     rendered_f, observed_f = cv2.pyrDown(rendered_f), cv2.pyrDown(observed_f)
     margin = (cv2.pyrDown(margin * 255) > 254).astype(np.uint8)
@@ -130,4 +143,5 @@ def channel_fit(template: Template, pose: Pose2D, camera: CameraModel, image: np
         length_tol_mm=length_tol,
         width_tol_mm=width_tol,
         angles_checked=template.channel.closed,
+        width_checked=hidden <= HIDDEN_OUTLINE,
     )

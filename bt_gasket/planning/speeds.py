@@ -6,16 +6,16 @@ linear moves at ur_rtde's moveL default of 0.25 m/s (1.2 m/s^2), a quarter of th
 1 m/s tool-speed rating (Universal Robots, UR5 technical specifications), and joint moves
 at about half of its 3.14 rad/s joint rating. Every number here stays under the caps of
 `bt_gasket.backends.base.ToolSpec` (and robot.yaml's defaults, which the UR5 backend
-enforces): moves 0.25 m/s, home 1.05 rad/s (the twin: 0.5 m/s), presses 0.02 m/s, slides 0.1 m/s.
+enforces): moves 0.25 m/s, home 0.25 m/s, presses 0.02 m/s, slides 0.1 m/s.
 """
 
 from __future__ import annotations
 
 TRAVEL = 0.25  # m/s: free moves through the air (ToolSpec.max_speed, ur_rtde's moveL default)
 NEAR = 0.05  # m/s: the last centimetres down to a grasp or a release, and lifting a rope
-# Home: rad/s of joint speed on the UR5 (its moveJ; robot.yaml's cap 1.05), m/s of tool speed
-# on the twin (which moves the tool, not the joints; the twin's cap is 0.5 m/s)
-HOME = 0.5
+# Home: tool speed, m/s, on both backends (the UR5's moveJ is timed to match it), capped by
+# robot.yaml's limits.max_speed (0.25 m/s by default), which the UR5 backend enforces
+HOME = 0.25
 PRESS_CONTACT = 0.01  # m/s: the press near its expected contact (the authors' 1 cm/s)
 # m above the rim where a press slows to its contact speed: the top of a 13 mm rope resting
 # on the 12.7 mm mouth is at about rim + 8 mm (one lying on the channel's top face, at rim +
