@@ -31,7 +31,8 @@ from bt_gasket.geometry.channels import (
 from bt_gasket.geometry.paths import cumulative_length, resample
 from bt_gasket.geometry.svg_import import svg_document_path, svg_path_points
 
-__all__ = ["ChannelFile", "ChannelFileError", "build_channel", "load_channel", "parse_channel"]
+__all__ = ["ChannelFile", "ChannelFileError", "build_channel", "line_of", "load_channel",
+           "parse_channel"]
 
 UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": INCH}
 OPEN_SPACING = 0.0075  # m between an open centreline's vertices (the curved channel's 7.4 mm)
@@ -153,7 +154,7 @@ def parse_channel(text: str, file: str = "<channel>", base: Path | None = None) 
         err = exc.errors()[0]
         where = ".".join(str(p) for p in err["loc"])
         raise ChannelFileError(f"{where}: {err['msg']}" if where else err["msg"], file,
-                               _line_of(data, err["loc"], mark.line)) from None
+                               line_of(data, err["loc"], mark.line)) from None
     try:
         points = None
         if spec.centreline.svg_file:
@@ -168,7 +169,7 @@ def parse_channel(text: str, file: str = "<channel>", base: Path | None = None) 
         return build_channel(spec, src, points=points)
     except ValueError as exc:
         raise ChannelFileError(str(exc), file,
-                               _line_of(data, ("centreline",), mark.line)) from None
+                               line_of(data, ("centreline",), mark.line)) from None
 
 
 def build_channel(spec: ChannelFile, source: str = "",
@@ -392,7 +393,7 @@ def _first_line(exc: Exception) -> str:
     return str(exc).splitlines()[0]
 
 
-def _line_of(data: Any, loc: tuple[Any, ...], default: int) -> int:
+def line_of(data: Any, loc: tuple[Any, ...], default: int) -> int:
     """The line of the value at a pydantic error location, walking the marked YAML values."""
     line, node = default, data
     for n, key in enumerate(loc):

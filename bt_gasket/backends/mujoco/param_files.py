@@ -10,12 +10,12 @@ reader is the tree language's (bt_gasket.tree.source), imported lazily, as chann
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.errors import ConfigError
+from bt_gasket.geometry.channel_files import line_of
 
 __all__ = ["FittedSetting", "TwinParamsFile", "dump_twin_params", "line_of",
            "load_twin_params", "parse_twin_params"]
@@ -96,23 +96,3 @@ def dump_twin_params(spec: TwinParamsFile, header: str = "") -> str:
                           default_flow_style=False, width=100)
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     return "\n".join([*lines, body]) if lines else body
-
-
-def line_of(data: Any, loc: tuple[Any, ...], default: int) -> int:
-    """The line of the value at a pydantic error location, walking the marked YAML values."""
-    line, node = default, data
-    for n, key in enumerate(loc):
-        if isinstance(node, dict) and key in node:
-            # the key's own line for the last key (an unknown key), else its value's
-            marks = getattr(node, "key_marks" if n == len(loc) - 1 else "value_marks", {})
-            if key in marks:
-                line = marks[key].line
-            node = node[key]
-        elif isinstance(node, list) and isinstance(key, int) and key < len(node):
-            marks = getattr(node, "marks", [])
-            if key < len(marks):
-                line = marks[key].line
-            node = node[key]
-        else:
-            break
-    return line
