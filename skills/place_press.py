@@ -22,7 +22,7 @@ from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.blackboard import FailureCode
 
 from . import pick_place, shift_place
-from .press import Press
+from .press import Press, record_failed_press
 
 _PRESS = Press.Params.model_fields
 
@@ -103,15 +103,9 @@ class PlacePress(shift_place.ShiftPlace):
         return pick_place.PickPlace.carry_height(self, t)
 
     def fail(self, reason: str, code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
-        result = self.result
-        if self._stage == "press" and result is not None and code == FailureCode.MOTION_FAILED:
-            info = self.handle.info if self.handle is not None else {}
-            self.write(bb.LAST_PRESS, result.model_copy(update={
-                "contact_z": info.get("contact_z"), "peak_force": info.get("peak_force")}))
-            z = self.require_backend().tcp_pose().z
-            # went all the way down without meeting the gasket: nothing under the jaws
-            code = (FailureCode.NO_GASKET if z < result.rim_height - 0.001
-                    else FailureCode.PRESS_FAILED)
+        if (self._stage == "press" and self.result is not None
+                and code == FailureCode.MOTION_FAILED):
+            _, code = record_failed_press(self, self.result)
         return super().fail(reason, code=code)
 
     def on_done(self) -> Status:

@@ -120,16 +120,8 @@ class Press(MotionSkill):
 
     def fail(self, reason: str,
              code: FailureCode = FailureCode.UNSPECIFIED) -> Status:
-        result = self.result
-        if result is not None and code == FailureCode.MOTION_FAILED:
-            info = self.handle.info if self.handle is not None else {}
-            self.result = result.model_copy(update={"contact_z": info.get("contact_z"),
-                                                    "peak_force": info.get("peak_force")})
-            self.write(bb.LAST_PRESS, self.result)
-            z = self.require_backend().tcp_pose().z
-            # went all the way down without meeting the gasket: nothing under the jaws
-            code = (FailureCode.NO_GASKET if z < result.rim_height - 0.001
-                    else FailureCode.PRESS_FAILED)
+        if self.result is not None and code == FailureCode.MOTION_FAILED:
+            self.result, code = record_failed_press(self, self.result)
         return super().fail(reason, code=code)
 
     def on_done(self) -> Status:
@@ -138,6 +130,18 @@ class Press(MotionSkill):
             self.feedback_message = (f"pressed s={r.channel_s:.3f}: {self.params.force_n:.0f} N "
                                      f"at {1000 * (r.contact_z - r.rim_height):+.1f} mm from rim")
         return Status.SUCCESS
+
+
+def record_failed_press(skill: MotionSkill, result: Any) -> tuple[Any, FailureCode]:
+    """A press that stopped short: /last_press gets where it met what, and the code says
+    whether anything was under the jaws (it went all the way down: nothing was)."""
+    info = skill.handle.info if skill.handle is not None else {}
+    result = result.model_copy(update={"contact_z": info.get("contact_z"),
+                                       "peak_force": info.get("peak_force")})
+    skill.write(bb.LAST_PRESS, result)
+    z = skill.require_backend().tcp_pose().z
+    code = FailureCode.NO_GASKET if z < result.rim_height - 0.001 else FailureCode.PRESS_FAILED
+    return result, code
 
 
 def __getattr__(name: str) -> Any:
