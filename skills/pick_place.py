@@ -23,8 +23,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
 from bt_gasket.blackboard import FailureCode
-from bt_gasket.geometry.channels import GasketSpec, channel_def
-from bt_gasket.geometry.paths import covered
+from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
+from bt_gasket.geometry.paths import Polyline, covered
 from bt_gasket.planning import speeds
 from bt_gasket.planning.channel_path import (
     ChannelPath,
@@ -132,9 +132,11 @@ class PickPlace(MotionSkill):
         raise ValueError(f"{self.name}: no gasket_s/channel_s given and the current plan "
                          f"step is {getattr(step, 'op', 'missing')}, not pick_place or press")
 
-    def compute_target(self) -> Target:
+    def located(self) -> tuple[Any, ChannelDef, ChannelPath, Polyline, float, float, int | None,
+                               bool]:
+        """The perceived scene and the wanted point: (channel estimate, its definition, its
+        path, the gasket's path, gasket fraction g, channel fraction c, side, flipped)."""
         channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
-        p = self.params
         spec = channel_def(channel_est.kind)
         channel = ChannelPath.of(channel_est)
         gasket = gasket_path(gasket_est)
@@ -143,6 +145,11 @@ class PickPlace(MotionSkill):
         g = g_wanted if g_wanted is not None else (
             gasket_fraction_at(plan, channel, channel.u(c, seg), gasket.length))
         flipped = plan is not None and gasket_flipped(plan, channel, gasket)
+        return channel_est, spec, channel, gasket, g, c, seg, flipped
+
+    def compute_target(self) -> Target:
+        p = self.params
+        channel_est, spec, channel, gasket, g, c, seg, flipped = self.located()
         # arc-length bookkeeping: a pick moved along the gasket moves the place point with it
         g_len, c_len = max(gasket.length, 1e-6), max(channel.length, 1e-6)
         margin = p.end_margin / g_len

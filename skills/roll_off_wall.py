@@ -16,16 +16,8 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field
 
-from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Motion, MoveTo, Pose, Release
-from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning import speeds
-from bt_gasket.planning.channel_path import (
-    ChannelPath,
-    gasket_flipped,
-    gasket_fraction_at,
-    gasket_path,
-)
 from bt_gasket.planning.grasp import away_from_wall
 
 from . import pick_place
@@ -53,16 +45,8 @@ class RollOffWall(pick_place.PickPlace):
 
     def drag(self) -> tuple[np.ndarray, np.ndarray, float]:
         """(start xy, end xy, jaw yaw) of the drag at the wanted point."""
-        channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
         p = self.params
-        spec = channel_def(channel_est.kind)
-        channel = ChannelPath.of(channel_est)
-        gasket = gasket_path(gasket_est)
-        g_wanted, c, seg = self.wanted()
-        plan = self.read(bb.PLAN)
-        g = g_wanted if g_wanted is not None else (
-            gasket_fraction_at(plan, channel, channel.u(c, seg), gasket.length))
-        flipped = plan is not None and gasket_flipped(plan, channel, gasket)
+        _, spec, channel, gasket, g, _, _, flipped = self.located()
         margin = p.end_margin / max(gasket.length, 1e-6)
         s = min(max(g, margin), 1.0 - margin)
         xy, away, _ = away_from_wall(gasket, channel, spec, s, flipped)
