@@ -62,3 +62,19 @@ def test_a_shape_outside_the_templates_is_refused_with_the_reason(scenes) -> Non
     frame, _ = scenes["penta"]
     with pytest.raises(PerceptionError, match="no channel matched a template"):
         detect_channel(frame, templates=[template_of("straight"), template_of("open_a")])
+
+
+@pytest.mark.parametrize("name", [s[0] for s in SHAPES])
+def test_the_whole_gasket_cut_for_a_generated_shape_is_found(scenes, name: str) -> None:
+    """The gasket is cut to the channel's length (a filleted triangle's is 18 % shorter than
+    the paper's 26.5 in): read against the paper's, a whole rope was refused as hidden."""
+    frame, truth = scenes[name]
+    result = perceive_scene(frame)
+    assert result.errors == ()
+    est = result.gasket.estimate
+    rope = truth.vertices[:, :2]
+    true_length = float(np.linalg.norm(np.diff(rope, axis=0), axis=1).sum())
+    assert abs(est.length - true_length) < 0.03 * true_length
+    ends = rope[[0, -1]]
+    assert min(np.linalg.norm(est.endpoints - ends, axis=1).max(),
+               np.linalg.norm(est.endpoints - ends[::-1], axis=1).max()) < 0.015

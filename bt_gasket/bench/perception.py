@@ -484,7 +484,7 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
         row["gasket_mean_mm"], row["gasket_max_mm"], row["endpoint_mm"] = (
             float(d.mean()), float(d.max()), float(end))
         row["gasket_wrong"] = bool(d.mean() > WRONG_GASKET_MM or end > WRONG_END_MM)
-        row["gasket_length_ratio"] = g.length / GasketSpec().length
+        row["gasket_length_ratio"] = g.length / (truth_ch.gasket_length or GasketSpec().length)
     return row
 
 

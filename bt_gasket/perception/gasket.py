@@ -14,7 +14,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from bt_gasket.blackboard import ChannelEstimate, GasketEstimate
-from bt_gasket.geometry import GasketSpec, Pose2D
+from bt_gasket.geometry import GasketSpec, Pose2D, channel_def
 from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.paths import resample
 from bt_gasket.perception import skeleton as sk
@@ -76,7 +76,7 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
     """
     image = check_image(frame.image, frame.camera)
     camera = frame.camera
-    spec = spec or GasketSpec()
+    spec = spec or gasket_for(channel)
     if segmentation is None:
         params = params or frame_colours(frame, image)
     seg = segmentation or segment(smooth(image, params), "hsv", params)
@@ -144,6 +144,19 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         GasketEstimate(centreline=world, endpoints=np.vstack([world[0], world[-1]]),
                        length=length),
         path_px, mask, out_of_view)
+
+
+def gasket_for(channel: ChannelEstimate | None) -> GasketSpec:
+    """The gasket cut for the perceived channel (a definition's `gasket_length`), else the
+    paper's 26.5 in: a filleted triangle's perimeter is 18 % shorter, and its whole rope
+    would otherwise read as a hidden sixth of the paper's."""
+    if channel is None:
+        return GasketSpec()
+    try:
+        length = channel_def(channel.kind).gasket_length
+    except ValueError:  # an estimate of a channel no longer registered
+        return GasketSpec()
+    return GasketSpec(length=length) if length else GasketSpec()
 
 
 def perceive_gasket(frame: Frame, channel: ChannelEstimate | None = None,
