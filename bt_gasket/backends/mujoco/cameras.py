@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from bt_gasket.backends.base import CameraModel, Frame
+from bt_gasket.geometry.visibility import box_corners, in_image
 
 OVERHEAD_HEIGHT = 0.971
 
@@ -66,6 +67,41 @@ def camera_model(model: mujoco.MjModel, data: mujoco.MjData, name: str, width: i
     return CameraModel(K=K, width=width, height=height, cam_to_world=cam_to_world)
 
 
+TOOL_BODY = "hand"  # the gripper: the hand and every body under it (the pads)
+ARM_PREFIX = "arm_"  # the UR arm's links (--arm), posed from the hand before a render
+
+
+def in_view(model: mujoco.MjModel, data: mujoco.MjData, camera: CameraModel) -> tuple[str, ...]:
+    """What besides the scene this camera sees: "gripper" when a geom of the tool projects
+    into its image, "arm" when a link of the arm does (each geom's bounding box, posed)."""
+    tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
+    seen: list[str] = []
+    for label, bodies in (("gripper", _subtree(model, tool)), ("arm", _arm_bodies(model))):
+        geoms = np.flatnonzero(np.isin(model.geom_bodyid, bodies)) if bodies else np.array([], int)
+        for g in geoms:
+            centre = data.geom_xpos[g] + data.geom_xmat[g].reshape(3, 3) @ model.geom_aabb[g, :3]
+            corners = box_corners(centre, data.geom_xmat[g].reshape(3, 3), model.geom_aabb[g, 3:])
+            if in_image(camera, corners):
+                seen.append(label)
+                break
+    return tuple(seen)
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
+    if root < 0:
+        return []
+    out = [root]
+    for b in range(model.nbody):
+        if b not in out and model.body_parentid[b] in out:
+            out.append(b)
+    return out
+
+
+def _arm_bodies(model: mujoco.MjModel) -> list[int]:
+    return [b for b in range(model.nbody)
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(ARM_PREFIX)]
+
+
 class Cameras:
     """Renders named cameras headless (EGL by default), reusing one renderer per size."""
 
@@ -88,9 +124,9 @@ class Cameras:
         renderer = self._renderer(spec.width, spec.height)
         renderer.update_scene(data, camera=name)
         image = renderer.render().copy()
-        return Frame(image=image, camera=camera_model(self._model, data, name, spec.width,
-                                                      spec.height),
-                     stamp=float(data.time), name=name)
+        model = camera_model(self._model, data, name, spec.width, spec.height)
+        return Frame(image=image, camera=model, stamp=float(data.time), name=name,
+                     in_view=in_view(self._model, data, model))
 
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         key = (width, height)

@@ -60,6 +60,7 @@ from bt_gasket.errors import (
     ConfigError,
     SafetyLimitError,
 )
+from bt_gasket.geometry.visibility import gripper_in_view
 
 
 class RobotFaultError(BackendError):
@@ -405,7 +406,8 @@ class UR5Backend:
         image = self._camera.read()
         check_size(image, self._camera_model, "overhead camera")
         return Frame(image=image, camera=self._camera_model, stamp=self.clock.now(),
-                     name="overhead")
+                     name="overhead", in_view=gripper_in_view(
+                         self._camera_model, self.tcp_pose() if self._link else None, self.tool))
 
     def tcp_pose(self) -> Pose:
         return self.frames.to_world(self._require_link().pose())
