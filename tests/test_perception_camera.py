@@ -2,7 +2,8 @@
 
 Twin scenes of the built-in channels and of two generated shapes (an open path of mixed arcs
 and a filleted pentagon), at seeds not used while developing (41-45), are perceived as JPEG 40,
-photo-like, under a side light and with a grey channel: no wrong answer, the channel within
+photo-like, under a side light, with a grey channel and with a coloured one (also through
+JPEG 40): no wrong answer, the channel within
 3 mm and 1 degree, the gasket found in every frame whose rope lies in view. The same scenes
 rendered from a camera raised 10 cm, shifted 5 cm or tilted 1-3 degrees are refused with the
 stale camera model and perceived with the moved camera's own.
@@ -28,7 +29,8 @@ from bt_gasket.perception.calibration import load_camera, save_camera
 from bt_gasket.perception.colours import measure_colours
 
 pytestmark = pytest.mark.twin
-CONDITIONS = ("jpeg40", "photo_like", "side_light", "grey_channel")
+CONDITIONS = ("jpeg40", "photo_like", "side_light", "grey_channel", "coloured_channel",
+              "coloured_channel_jpeg40")
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +52,10 @@ def _frame(scene: bench.Scene, condition: str) -> Frame:
         return Frame(image=bench.jpeg(scene.frame.image, 40), camera=scene.frame.camera)
     if condition == "photo_like":
         return bench.photo_like(scene.frame, rng)
-    return scene.variant({"side_light": "side", "grey_channel": "grey"}[condition])
+    if condition == "coloured_channel_jpeg40":
+        return Frame(image=bench.jpeg(scene.images["coloured"], 40), camera=scene.frame.camera)
+    return scene.variant({"side_light": "side", "grey_channel": "grey",
+                          "coloured_channel": "coloured"}[condition])
 
 
 @pytest.mark.parametrize("condition", CONDITIONS)
@@ -80,6 +85,22 @@ def test_a_grey_channel_is_not_taken_for_rope(scenes) -> None:
     assert np.percentile(hsv[..., 2][body & (hsv[..., 2] < 200)], 50) > 95  # grey, not black
     params = measure_colours(frame.image).params
     assert params.channel_max_v > 95 and params.gasket_min_v > params.channel_max_v
+
+
+def test_a_coloured_channel_is_told_by_its_hue_and_a_coloured_box_is_not(scenes) -> None:
+    """The body's hue is measured only when it is the largest thing off the table: a red box
+    beside the black channel (a distractor) leaves the channel told by its darkness."""
+    for scene in scenes[:3]:
+        params = measure_colours(scene.images["coloured"]).params
+        assert params.channel_hue is not None
+        body = perceive_scene(scene.variant("coloured")).channel
+        assert body is not None and body.estimate.kind == scene.kind
+    rng = np.random.default_rng(3)
+    for scene in scenes:
+        frame = bench._distractor(scene, rng)
+        assert measure_colours(frame.image).params.channel_hue is None
+        seen = perceive_scene(frame).channel
+        assert seen is not None and seen.estimate.kind == scene.kind
 
 
 @pytest.mark.parametrize("move", ["raised", "shifted", "tilted"])

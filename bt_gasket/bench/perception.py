@@ -7,7 +7,8 @@ a distractor object composited on the table, and the gripper in view (moved over
 in the twin, then rendered); and, harder than the issue asks, a black box pressed against
 the channel body, dark on dark. Then the conditions of a real camera: JPEG at quality 40;
 photo-like (blur, noise, a warm white balance, vignetting, 80 % size with the camera model
-scaled, JPEG 40); a low side light and a grey channel (both rendered by the twin); and the
+scaled, JPEG 40); a low side light, a grey channel and a coloured one (blue, red or orange,
+also through JPEG 40; all rendered by the twin); and the
 overhead camera raised or lowered 10 cm, shifted 5 cm or tilted 1-3 degrees (rendered from
 the moved camera, with four landmark discs on the table), perceived once with the stale
 model (it must be refused) and once with the moved camera's own (it must not). With no
@@ -72,6 +73,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "photo_like": lambda s: photo_like(s.frame, rng),
         "side_light": lambda s: s.variant("side"),
         "grey_channel": lambda s: s.variant("grey"),
+        "coloured_channel": lambda s: s.variant("coloured"),
+        "coloured_channel_jpeg40": lambda s: _with_image(s.frame, jpeg(s.images["coloured"], 40)),
         "camera_raised_stale_model": lambda s: s.moved("raised", False),
         "camera_shifted_stale_model": lambda s: s.moved("shifted", False),
         "camera_tilted_stale_model": lambda s: s.moved("tilted", False),
@@ -238,9 +241,13 @@ def _scenes(n: int, seed: int, channels: list[str] | tuple[str, ...] = CHANNEL_K
     return out, skipped
 
 
-RENDER_VERSION = 2  # bump when _render returns more images (old cache files lack them)
+RENDER_VERSION = 3  # bump when _render returns more images (old cache files lack them)
 SIDE_LIGHT_DIR = (0.85, 0.25, -0.45)  # a low sun from +x: one flank of the rope in shade
 GREY_CHANNEL_RGBA = (0.40, 0.40, 0.41, 1.0)  # renders at V about 120 (the defaults expect < 95)
+# a coloured body, one per scene: blue, red, orange (hue 113, 1, 14 rendered; S 220-230). A
+# body of the table's own hue (green on green) cannot be told by colour and is not drawn.
+COLOURED_CHANNEL_RGBA = ((0.10, 0.25, 0.75, 1.0), (0.70, 0.10, 0.08, 1.0),
+                         (0.85, 0.45, 0.08, 1.0))
 
 
 def _render(kind: str, seed: int) -> dict[str, np.ndarray]:
@@ -290,6 +297,8 @@ def _variants(twin: Any, rng: np.random.Generator) -> dict[str, np.ndarray]:
     rgba = model.mat_rgba[mat].copy()
     model.mat_rgba[mat] = GREY_CHANNEL_RGBA
     out["grey_image"] = twin.capture("overhead").image
+    model.mat_rgba[mat] = COLOURED_CHANNEL_RGBA[int(rng.integers(len(COLOURED_CHANNEL_RGBA)))]
+    out["coloured_image"] = twin.capture("overhead").image
     model.mat_rgba[mat] = rgba
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
     pos, quat = model.cam_pos[cam].copy(), model.cam_quat[cam].copy()

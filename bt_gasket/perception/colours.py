@@ -39,6 +39,8 @@ TABLE_MIN_SATURATION = 45  # a pixel this saturated may vote for the table's hue
 HUE_HALF_WIDTH = 30  # the table's hue band, each side of its peak (OpenCV's 0-180 hue)
 MIN_CLASS_GAP_V = 40  # two brightness classes closer than this are one class
 WHITE_TOLERANCE = 0.04  # rope channel means within 4 %: white enough, no gains
+BODY_MIN_SHARE = 0.01  # a coloured body covers this share of the frame (a channel: 3-4 %)
+BODY_HUE_HALF_WIDTH = 12  # a coloured body's hue band, each side of its peak
 SUBSAMPLE = 2  # every second row and column: four times cheaper, the same histograms
 
 
@@ -98,6 +100,7 @@ def _measure(small: np.ndarray, p: SegmentationParams, tool_in_view: bool) -> tu
     v = hsv[..., 2].ravel().astype(np.int32)
     notes: list[str] = []
     rope_rgb = None
+    classes: tuple[int, ...]
     saturated = s >= TABLE_MIN_SATURATION
     if np.count_nonzero(saturated) < 0.2 * len(s):
         raise ValueError("no dominant table colour: under 20% of the image is saturated "
@@ -114,9 +117,20 @@ def _measure(small: np.ndarray, p: SegmentationParams, tool_in_view: bool) -> tu
     updates: dict[str, object] = {"table_hue": (lo, hi), "table_min_s": table_min_s,
                                   "table_min_v": table_min_v}
     is_table = (h >= lo) & (h <= hi) & (s >= table_min_s) & (v >= table_min_v)
+    body = _coloured_body(h, s, v, is_table, peak, p)
+    if body is not None:
+        band, body_min_s, is_body = body
+        updates["channel_hue"], updates["channel_min_s"] = band, body_min_s
+        notes.append(f"a coloured channel body: hue {band[0]}-{band[1]}, S >= {body_min_s}")
+        rope_updates, rope_rgb = _rope_beside_body(small, s, v, ~is_table & ~is_body,
+                                                   table_s, table_min_s, p)
+        updates.update(rope_updates)
+        classes = ()
+        return (updates, peak, table_s, table_v, float(np.mean(is_table)), classes, notes,
+                rope_rgb)
     rest_v = v[~is_table]
     rest_s = s[~is_table]
-    classes: tuple[int, ...] = ()
+    classes = ()
     if len(rest_v) >= 50 and int(rest_v.max()) - int(rest_v.min()) >= MIN_CLASS_GAP_V:
         cuts = _cuts(rest_v, tool_in_view)
         if cuts:
@@ -147,6 +161,48 @@ def _measure(small: np.ndarray, p: SegmentationParams, tool_in_view: bool) -> tu
         notes.append("almost nothing off the table: kept the base brightness thresholds")
     return (updates, peak, table_s, table_v, float(np.mean(is_table)), classes, notes,
             rope_rgb)
+
+
+def _coloured_body(h: np.ndarray, s: np.ndarray, v: np.ndarray, is_table: np.ndarray,
+                   table_hue: int, p: SegmentationParams,
+                   ) -> tuple[tuple[int, int], int, np.ndarray] | None:
+    """A coloured channel body: the peak hue of the saturated pixels off the table, when they
+    cover a channel body's share of the frame and outnumber the dark pixels (a red box beside
+    a black channel is the smaller). Its band is +-BODY_HUE_HALF_WIDTH, wrapping through red.
+    """
+    off = ~is_table & (s >= TABLE_MIN_SATURATION)
+    if np.count_nonzero(off) < BODY_MIN_SHARE * len(s):
+        return None
+    hist = np.bincount(h[off], minlength=180).astype(float)
+    hist = np.convolve(np.concatenate([hist[-3:], hist, hist[:3]]), np.ones(7) / 7, "valid")
+    peak = int(np.argmax(hist))
+    if abs(((peak - table_hue + 90) % 180) - 90) <= HUE_HALF_WIDTH:
+        return None  # the table's own darker or paler tail, not a body of another colour
+    is_body = off & (np.abs(((h - peak + 90) % 180) - 90) <= BODY_HUE_HALF_WIDTH)
+    dark = ~is_table & ~is_body & (v <= p.channel_max_v)
+    if np.count_nonzero(is_body) < max(BODY_MIN_SHARE * len(s), np.count_nonzero(dark)):
+        return None
+    band = ((peak - BODY_HUE_HALF_WIDTH) % 180, (peak + BODY_HUE_HALF_WIDTH) % 180)
+    min_s = max(TABLE_MIN_SATURATION, round(0.45 * float(np.median(s[is_body]))))
+    return (int(band[0]), int(band[1])), int(min_s), is_body
+
+
+def _rope_beside_body(small: np.ndarray, s: np.ndarray, v: np.ndarray, off: np.ndarray,
+                      table_s: int, table_min_s: int, p: SegmentationParams,
+                      ) -> tuple[dict[str, object], np.ndarray | None]:
+    """The rope's thresholds when the body is told by its hue: the rope is the brightest
+    unsaturated thing left off the table (no brightness split is needed between the two)."""
+    pool = off & (s < 0.6 * table_s)
+    if np.count_nonzero(pool) < 20:
+        return {}, None
+    rope = pool & (v >= 0.5 * np.percentile(v[pool], 99))
+    core = rope & (v >= np.median(v[rope]))
+    rope_rgb = small.reshape(-1, 3)[core].astype(float).mean(axis=0)
+    gasket_min_v = round(0.45 * float(np.median(v[core])))
+    limit = int(np.percentile(s[core], 97)) + 5
+    return {"gasket_min_v": gasket_min_v,
+            "gasket_max_s": int(np.clip(limit, p.gasket_max_s, 0.6 * table_min_s)),
+            "channel_max_v": min(p.channel_max_v, gasket_min_v - 1)}, rope_rgb
 
 
 def _cuts(values: np.ndarray, tool_in_view: bool) -> list[int]:

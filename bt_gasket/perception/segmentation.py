@@ -32,6 +32,10 @@ class SegmentationParams(BaseModel):
     gasket_max_s: int = 16  # white: nearly unsaturated (rope S <= 7; the grey gripper has 22)
     gasket_min_v: int = 110
     channel_max_v: int = 95  # black body: dark whatever its (unreliable) hue
+    # a coloured (saturated) body: its hue band (lo > hi wraps through red at 0/180) and its
+    # minimum saturation; None: the body is dark or grey, told by brightness alone
+    channel_hue: tuple[int, int] | None = None
+    channel_min_s: int = 45
     # R, G, B gains applied before the thresholds: a warm camera's white rope made white again
     # (measured on the rope by calibrate-colours; 1, 1, 1 leaves the image as it is)
     white_balance: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -45,6 +49,13 @@ class SegmentationParams(BaseModel):
     def _gains(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
         if not all(0.25 <= g <= 4.0 for g in value):
             raise ValueError(f"white_balance gains must lie in 0.25-4, got {value}")
+        return value
+
+    @field_validator("channel_hue")
+    @classmethod
+    def _hue(cls, value: tuple[int, int] | None) -> tuple[int, int] | None:
+        if value is not None and not all(0 <= h <= 180 for h in value):
+            raise ValueError(f"channel_hue must lie in OpenCV's 0-180, got {value}")
         return value
 
     @field_validator("blur")
@@ -100,13 +111,22 @@ def segment(image: np.ndarray, method: Method = "hsv",
         v >= p.table_min_v)
     gasket = (s <= p.gasket_max_s) & (v >= p.gasket_min_v) & ~table
     if method == "hsv":
-        channel = (v <= p.channel_max_v) & ~table & ~gasket
+        channel = ((v <= p.channel_max_v) | coloured(h, s, p)) & ~table & ~gasket
     elif method == "edges":
         channel = edge_mask(image, p) & ~gasket
     else:
         raise ValueError(f"unknown segmentation method {method!r}; expected 'hsv' or 'edges'")
     other = ~(table | gasket | channel)
     return Segmentation(table=table, gasket=gasket, channel=channel, other=other)
+
+
+def coloured(h: np.ndarray, s: np.ndarray, p: SegmentationParams) -> np.ndarray:
+    """Pixels of a coloured channel body's hue and saturation (none when it has no hue)."""
+    if p.channel_hue is None:
+        return np.zeros(h.shape, bool)
+    lo, hi = p.channel_hue
+    band = (h >= lo) & (h <= hi) if lo <= hi else (h >= lo) | (h <= hi)
+    return band & (s >= p.channel_min_s)
 
 
 def balance(image: np.ndarray, gains: tuple[float, float, float]) -> np.ndarray:
