@@ -9,6 +9,7 @@ refuse, naming why, when the shape in view is not among the templates it is give
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -78,3 +79,18 @@ def test_the_whole_gasket_cut_for_a_generated_shape_is_found(scenes, name: str) 
     ends = rope[[0, -1]]
     assert min(np.linalg.norm(est.endpoints - ends, axis=1).max(),
                np.linalg.norm(est.endpoints - ends[::-1], axis=1).max()) < 0.015
+
+
+def test_a_nearly_symmetric_s_bend_is_not_fitted_half_turned() -> None:
+    """examples/my_channel.yaml's S-bend ends in straights of 150 and 156.6 mm: turned half
+    round it overlaps its image as well as the right way (0.890 against 0.888) and is 4 mm
+    off, so both ways are fitted and the pixels where they differ decide."""
+    path = str(Path(__file__).resolve().parent.parent / "examples" / "my_channel.yaml")
+    assert template_of(registry.get(path).kind).half_turn_near
+    for seed in range(6):
+        with MujocoBackend(path, seed=seed, settle=False) as twin:
+            frame, truth = twin.capture("overhead"), twin.truth()
+        est = perceive_scene(frame, what="channel").channel.estimate
+        assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.0015, seed
+        assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1
+    registry._reset()

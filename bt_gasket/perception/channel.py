@@ -179,16 +179,20 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
         observed, known = _observation(cand, seg, grow)
         for template in classify_order(cand.box, temps):
             score, pose = -1.0, None
+            fits: list[tuple[float, Pose2D]] = []
             # the paper keeps the best-overlapping rotation; refining the second best too when
             # the first fits poorly keeps an occluder from locking in a half-turned fit
             for start in best_candidates(template, cand.box, camera, observed, known, roi, 2):
                 fitted = refine(template, start, camera, observed, known, roi)
                 s = overlap(template.render(fitted, camera, roi.shape, roi.offset), observed,
                             known)
+                fits.append((s, fitted))
                 if s > score:
                     score, pose = s, fitted
-                if score >= ACCEPT_SCORE:
+                if score >= ACCEPT_SCORE and not template.half_turn_near:
                     break
+            if template.half_turn_near and len(fits) == 2:
+                score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
             assert pose is not None
             tried.append((template.kind, round(score, 4)))
             if best is None or score > best[0]:
@@ -243,6 +247,26 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     else:
         estimate = channel_estimate(template.channel, pose, score)
     return ChannelDetection(estimate, template, pose, cand, tried, skel_px, fit)
+
+
+def _where_they_differ(template: Template, fits: list[tuple[float, Pose2D]],
+                       camera: CameraModel, observed: np.ndarray, known: np.ndarray,
+                       roi: Roi) -> tuple[float, Pose2D]:
+    """Of two fits a half turn apart, the one the image agrees with where they differ.
+
+    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by a few mm)
+    fits both ways with overlaps within noise (0.890 against 0.888), and the wrong way is
+    about 4 mm off; the pixels where the two silhouettes differ are the only ones that tell.
+    """
+    masks = [template.render(p, camera, roi.shape, roi.offset) > 0 for _, p in fits]
+    # the pixel each side of the observed outline is the body's blended edge, where both
+    # fits differ by a sliver all along the sides; only pixels off it say which end is where
+    dark = observed.astype(np.uint8)
+    edge = cv2.dilate(dark, np.ones((3, 3), np.uint8)) > cv2.erode(dark, np.ones((3, 3),
+                                                                                  np.uint8))
+    differ = (masks[0] != masks[1]) & known & ~edge
+    votes = [np.count_nonzero(differ & (m == observed)) for m in masks]
+    return fits[int(np.argmax(votes))]
 
 
 def _observation(cand: Candidate, seg: Segmentation,

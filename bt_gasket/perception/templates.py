@@ -102,6 +102,9 @@ class Template:
     half_turn_symmetric: bool  # the same shape after a 180 degree turn (straight)
     local_rings: tuple[np.ndarray, ...]  # the footprint outline in the channel frame
     top_area: float  # footprint area, m^2
+    # nearly so, about its box centre (an S-bend with ends a few mm apart in length): both
+    # half turns must be fitted, since the first fits well enough to be taken otherwise
+    half_turn_near: bool = False
 
     @property
     def kind(self) -> str:
@@ -127,6 +130,9 @@ class Template:
         return mask
 
 
+NEAR_HALF_TURN_M = 0.02  # a half turn about the box centre moves no centreline point further
+
+
 def make_template(channel: ChannelDef) -> Template:
     """Measure a definition's footprint box and symmetry."""
     rings = tuple(channel.outline())
@@ -137,6 +143,9 @@ def make_template(channel: ChannelDef) -> Template:
     turned = -centreline
     dists = np.min(np.linalg.norm(turned[:, None, :] - _densify(centreline)[None], axis=2),
                    axis=1)
+    about_centre = 2 * np.array([cx, cy]) - centreline
+    near = np.min(np.linalg.norm(about_centre[:, None, :] - _densify(centreline)[None], axis=2),
+                  axis=1)
     return Template(
         channel=channel,
         length=float(max(w, h)),
@@ -144,6 +153,7 @@ def make_template(channel: ChannelDef) -> Template:
         axis=axis,
         centre=(float(cx), float(cy)),
         half_turn_symmetric=bool(dists.max() < 1e-3),
+        half_turn_near=bool(dists.max() >= 1e-3 and near.max() < NEAR_HALF_TURN_M),
         local_rings=rings,
         top_area=float(abs(cv2.contourArea(outer))
                        - sum(abs(cv2.contourArea(r.astype(np.float32))) for r in rings[1:])),
