@@ -20,8 +20,8 @@ or with an end more than 15 mm off.
 `--channel NAME|FILE` (repeatable) benches those channels instead of the built-in three.
 `shapes` reports the same figures, per condition and shape, on channels generated from random
 definitions (open paths of mixed arcs, closed polygons of 3-6 filleted sides), registered
-beside the built-ins so classification chooses among all of them; -n // 10 scenes each (at
-least 1), not cached.
+beside the built-ins so classification chooses among all of them; -n // 5 scenes each (at
+least 1: -n 20 gives 24 shape scenes), not cached.
 
 Renders are cached under results/perception_cache/ (keyed by the twin's source), so a rerun
 costs perception only. Timing is wall and CPU time of one `perceive_scene` (channel and
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     figures["edges"] = {"clean": _evaluate(scenes, conditions["clean"], None, method="edges")}
     figures["skeleton_centreline"] = {
         "clean": _evaluate(scenes, conditions["clean"], None, centreline="skeleton")}
-    figures["shapes"] = _shapes(max(1, n // 10), int(args.seed), conditions)
+    figures["shapes"] = _shapes(max(1, n // 5), int(args.seed), conditions)
     wall = np.array([t[0] for t in timings])
     cpu = np.array([t[1] for t in timings])
     figures["ms_per_frame"] = {
