@@ -180,7 +180,7 @@ def _coloured_body(h: np.ndarray, s: np.ndarray, v: np.ndarray, is_table: np.nda
         return None  # the table's own darker or paler tail, not a body of another colour
     is_body = off & (np.abs(((h - peak + 90) % 180) - 90) <= BODY_HUE_HALF_WIDTH)
     dark = ~is_table & ~is_body & (v <= p.channel_max_v)
-    if np.count_nonzero(is_body) < max(BODY_MIN_SHARE * len(s), np.count_nonzero(dark)):
+    if np.count_nonzero(is_body) < max(BODY_MIN_SHARE * len(s), float(np.count_nonzero(dark))):
         return None
     band = ((peak - BODY_HUE_HALF_WIDTH) % 180, (peak + BODY_HUE_HALF_WIDTH) % 180)
     min_s = max(TABLE_MIN_SATURATION, round(0.45 * float(np.median(s[is_body]))))

@@ -68,38 +68,30 @@ def camera_model(model: mujoco.MjModel, data: mujoco.MjData, name: str, width: i
 
 
 TOOL_BODY = "hand"  # the gripper: the hand and every body under it (the pads)
-ARM_PREFIX = "arm_"  # the UR arm's links (--arm), posed from the hand before a render
 
 
 def in_view(model: mujoco.MjModel, data: mujoco.MjData, camera: CameraModel) -> tuple[str, ...]:
-    """What besides the scene this camera sees: "gripper" when a geom of the tool projects
-    into its image, "arm" when a link of the arm does (each geom's bounding box, posed)."""
+    """("gripper",) when a geom of the tool (its posed bounding box) projects into this
+    camera's image, else (). The arm (--arm) is not listed: from home its base shows at the
+    overhead image's edge, and a grey class for it there would only split the scene's."""
     tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
-    seen: list[str] = []
-    for label, bodies in (("gripper", _subtree(model, tool)), ("arm", _arm_bodies(model))):
-        geoms = np.flatnonzero(np.isin(model.geom_bodyid, bodies)) if bodies else np.array([], int)
-        for g in geoms:
-            centre = data.geom_xpos[g] + data.geom_xmat[g].reshape(3, 3) @ model.geom_aabb[g, :3]
-            corners = box_corners(centre, data.geom_xmat[g].reshape(3, 3), model.geom_aabb[g, 3:])
-            if in_image(camera, corners):
-                seen.append(label)
-                break
-    return tuple(seen)
+    for g in np.flatnonzero(np.isin(model.geom_bodyid, _subtree(model, tool))):
+        rotation = data.geom_xmat[g].reshape(3, 3)
+        centre = data.geom_xpos[g] + rotation @ model.geom_aabb[g, :3]
+        if in_image(camera, box_corners(centre, rotation, model.geom_aabb[g, 3:])):
+            return ("gripper",)
+    return ()
 
 
 def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
+    """The body and every body under it (MuJoCo lists parents before children)."""
     if root < 0:
         return []
     out = [root]
-    for b in range(model.nbody):
-        if b not in out and model.body_parentid[b] in out:
+    for b in range(root + 1, model.nbody):
+        if model.body_parentid[b] in out:
             out.append(b)
     return out
-
-
-def _arm_bodies(model: mujoco.MjModel) -> list[int]:
-    return [b for b in range(model.nbody)
-            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(ARM_PREFIX)]
 
 
 class Cameras:
