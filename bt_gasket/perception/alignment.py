@@ -107,6 +107,48 @@ def best_candidates(template: Template, box: Box, camera: CameraModel, observed:
     return [pose for _, pose in scored[:keep]]
 
 
+ROTATION_STEPS = 24  # the wider search's starts: every 15 degrees
+
+
+def rotated_candidates(template: Template, camera: CameraModel, observed: np.ndarray,
+                       known: np.ndarray, roi: Roi, keep: int = 2) -> list[Pose2D]:
+    """Starts every 15 degrees, centroid on centroid, the best overlaps first.
+
+    The box's quarter turns assume the observed box lies along the same sides as the
+    template's. A nearly square footprint breaks that: the minimum-area box of a near
+    equilateral triangle lies along whichever side a pixel favours, so its best quarter turn
+    can be a third of a turn out (0.66 overlap, refused by the camera check).
+    """
+    ys, xs = np.nonzero(observed)
+    if not len(xs):
+        return []
+    centre_px = np.array([[xs.mean() + roi.offset[0], ys.mean() + roi.offset[1]]])
+    centre = camera.pixel_to_table(centre_px, camera.table_z + template.channel.height / 2)[0]
+    tx, ty = _centroid(template.local_rings)
+    scored = []
+    for k in range(ROTATION_STEPS):
+        yaw = wrap_angle(2 * math.pi * k / ROTATION_STEPS)
+        c, s = math.cos(yaw), math.sin(yaw)
+        pose = Pose2D(float(centre[0] - (c * tx - s * ty)), float(centre[1] - (s * tx + c * ty)),
+                      yaw)
+        mask = template.render(pose, camera, roi.shape, roi.offset)
+        scored.append((overlap(mask, observed, known), pose))
+    scored.sort(key=lambda item: -item[0])
+    return [pose for _, pose in scored[:keep]]
+
+
+def _centroid(rings: tuple[np.ndarray, ...]) -> tuple[float, float]:
+    """The area centroid of an outline (the first ring) less its holes (the others)."""
+    total, cx, cy = 0.0, 0.0, 0.0
+    for i, ring in enumerate(rings):
+        m = cv2.moments(np.asarray(ring, np.float32))
+        sign = 1.0 if i == 0 else -1.0
+        total += sign * m["m00"]
+        cx += sign * m["m10"]
+        cy += sign * m["m01"]
+    return (cx / total, cy / total) if total else (0.0, 0.0)
+
+
 def refine(template: Template, pose: Pose2D, camera: CameraModel, observed: np.ndarray,
            known: np.ndarray, roi: Roi, rounds: int = 2) -> Pose2D:
     """Sub-pixel pose by ECC (rigid warp) between the rendered template and the observation."""

@@ -30,6 +30,7 @@ from bt_gasket.perception.alignment import (
     min_area_box,
     overlap,
     refine,
+    rotated_candidates,
 )
 from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import (
@@ -193,6 +194,13 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                     break
             if template.half_turn_near and len(fits) == 2:
                 score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
+            if score < ACCEPT_SCORE:  # maybe the box lies along another side: turn wider
+                for start in rotated_candidates(template, camera, observed, known, roi):
+                    fitted = refine(template, start, camera, observed, known, roi)
+                    s = overlap(template.render(fitted, camera, roi.shape, roi.offset),
+                                observed, known)
+                    if s > score:
+                        score, pose = s, fitted
             assert pose is not None
             tried.append((template.kind, round(score, 4)))
             if best is None or score > best[0]:
