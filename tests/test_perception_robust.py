@@ -94,3 +94,26 @@ def test_a_nearly_symmetric_s_bend_is_not_fitted_half_turned() -> None:
         assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.0015, seed
         assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1
     registry._reset()
+
+
+def test_a_nearly_square_footprint_is_turned_wider_than_its_box() -> None:
+    """A near-equilateral triangle's footprint box is nearly square (214 x 208 mm), so the
+    observed box may lie along another side than the template's: the box's quarter turns
+    were a third of a turn out (overlap 0.66) and the frame was refused as a camera mismatch.
+    The definitions are the bench's generated shapes of --seed 999, triangle at twin seed
+    200999."""
+    registry._reset()
+    rng = np.random.default_rng(999 + 18)
+    defs = [registry.register(random_channel(rng, f"wide_{name}", closed, n))
+            for name, closed, n in SHAPES]
+    tri = defs[2]
+    assert template_of(tri.kind).width / template_of(tri.kind).length > 0.95
+    with MujocoBackend(tri.kind, seed=200_999, settle=False) as twin:
+        frame, truth = twin.capture("overhead"), twin.truth()
+    result = perceive_scene(frame, what="channel")
+    registry._reset()
+    assert result.errors == ()
+    est = result.channel.estimate
+    assert est.kind == tri.kind
+    assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.003
+    assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1.0
