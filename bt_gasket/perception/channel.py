@@ -235,6 +235,10 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     other = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
                              np.ones((5, 5), np.uint8)).astype(bool)
     unknown = cand.roi.crop(seg.gasket | other)
+    # and whatever is off the table outside this region (a black box 2 cm away): in the crop,
+    # the affine fit would otherwise lean towards it (corner angles +1.6 to +2.3 degrees)
+    region = cand.roi.crop(cv2.dilate(cand.mask.astype(np.uint8), grow)).astype(bool)
+    unknown |= cand.roi.crop(~seg.table) & ~region
     fit = channel_fit(template, pose, camera, image, seg.table, unknown, cand.roi)
     if not fit.ok:
         # a dark object pressed against the body also bends the fit: without its blob, the
