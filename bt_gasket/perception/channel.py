@@ -52,6 +52,7 @@ from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
+NEAR_SQUARE = 0.9  # footprint width / length above which every 15 degrees is tried
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
 # a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
 # no template is that channel seen through a wrong camera model, not a channel unknown
@@ -194,7 +195,9 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                     break
             if template.half_turn_near and len(fits) == 2:
                 score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
-            if score < ACCEPT_SCORE:  # maybe the box lies along another side: turn wider
+            # maybe the box lies along another side: turn wider. A nearly square footprint
+            # (a near-equilateral triangle) also fits a third of a turn out at 0.87
+            if score < ACCEPT_SCORE or template.width > NEAR_SQUARE * template.length:
                 for start in rotated_candidates(template, camera, observed, known, roi):
                     fitted = refine(template, start, camera, observed, known, roi)
                     s = overlap(template.render(fitted, camera, roi.shape, roi.offset),
