@@ -9,6 +9,7 @@ refuse, naming why, when the shape in view is not among the templates it is give
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,3 +63,57 @@ def test_a_shape_outside_the_templates_is_refused_with_the_reason(scenes) -> Non
     frame, _ = scenes["penta"]
     with pytest.raises(PerceptionError, match="no channel matched a template"):
         detect_channel(frame, templates=[template_of("straight"), template_of("open_a")])
+
+
+@pytest.mark.parametrize("name", [s[0] for s in SHAPES])
+def test_the_whole_gasket_cut_for_a_generated_shape_is_found(scenes, name: str) -> None:
+    """The gasket is cut to the channel's length (a filleted triangle's is 18 % shorter than
+    the paper's 26.5 in): read against the paper's, a whole rope was refused as hidden."""
+    frame, truth = scenes[name]
+    result = perceive_scene(frame)
+    assert result.errors == ()
+    est = result.gasket.estimate
+    rope = truth.vertices[:, :2]
+    true_length = float(np.linalg.norm(np.diff(rope, axis=0), axis=1).sum())
+    assert abs(est.length - true_length) < 0.03 * true_length
+    ends = rope[[0, -1]]
+    assert min(np.linalg.norm(est.endpoints - ends, axis=1).max(),
+               np.linalg.norm(est.endpoints - ends[::-1], axis=1).max()) < 0.015
+
+
+def test_a_nearly_symmetric_s_bend_is_not_fitted_half_turned() -> None:
+    """examples/my_channel.yaml's S-bend ends in straights of 150 and 156.6 mm: turned half
+    round it overlaps its image as well as the right way (0.890 against 0.888) and is 4 mm
+    off, so both ways are fitted and the pixels where they differ decide."""
+    path = str(Path(__file__).resolve().parent.parent / "examples" / "my_channel.yaml")
+    assert template_of(registry.get(path).kind).half_turn_near
+    for seed in range(6):
+        with MujocoBackend(path, seed=seed, settle=False) as twin:
+            frame, truth = twin.capture("overhead"), twin.truth()
+        est = perceive_scene(frame, what="channel").channel.estimate
+        assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.0015, seed
+        assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1
+    registry._reset()
+
+
+def test_a_nearly_square_footprint_is_turned_wider_than_its_box() -> None:
+    """A near-equilateral triangle's footprint box is nearly square (214 x 208 mm), so the
+    observed box may lie along another side than the template's: the box's quarter turns
+    were a third of a turn out (overlap 0.66) and the frame was refused as a camera mismatch.
+    The definitions are the bench's generated shapes of --seed 999, triangle at twin seed
+    200999."""
+    registry._reset()
+    rng = np.random.default_rng(999 + 18)
+    defs = [registry.register(random_channel(rng, f"wide_{name}", closed, n))
+            for name, closed, n in SHAPES]
+    tri = defs[2]
+    assert template_of(tri.kind).width / template_of(tri.kind).length > 0.95
+    with MujocoBackend(tri.kind, seed=200_999, settle=False) as twin:
+        frame, truth = twin.capture("overhead"), twin.truth()
+    result = perceive_scene(frame, what="channel")
+    registry._reset()
+    assert result.errors == ()
+    est = result.channel.estimate
+    assert est.kind == tri.kind
+    assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.003
+    assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw, 2 * math.pi))) < 1.0

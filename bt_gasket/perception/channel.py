@@ -30,6 +30,7 @@ from bt_gasket.perception.alignment import (
     min_area_box,
     overlap,
     refine,
+    rotated_candidates,
 )
 from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import (
@@ -51,6 +52,7 @@ from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
+NEAR_SQUARE = 0.9  # footprint width / length above which every 15 degrees is tried
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
 # a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
 # no template is that channel seen through a wrong camera model, not a channel unknown
@@ -179,16 +181,29 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
         observed, known = _observation(cand, seg, grow)
         for template in classify_order(cand.box, temps):
             score, pose = -1.0, None
+            fits: list[tuple[float, Pose2D]] = []
             # the paper keeps the best-overlapping rotation; refining the second best too when
             # the first fits poorly keeps an occluder from locking in a half-turned fit
             for start in best_candidates(template, cand.box, camera, observed, known, roi, 2):
                 fitted = refine(template, start, camera, observed, known, roi)
                 s = overlap(template.render(fitted, camera, roi.shape, roi.offset), observed,
                             known)
+                fits.append((s, fitted))
                 if s > score:
                     score, pose = s, fitted
-                if score >= ACCEPT_SCORE:
+                if score >= ACCEPT_SCORE and not template.half_turn_near:
                     break
+            if template.half_turn_near and len(fits) == 2:
+                score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
+            # maybe the box lies along another side: turn wider. A nearly square footprint
+            # (a near-equilateral triangle) also fits a third of a turn out at 0.87
+            if score < ACCEPT_SCORE or template.width > NEAR_SQUARE * template.length:
+                for start in rotated_candidates(template, camera, observed, known, roi):
+                    fitted = refine(template, start, camera, observed, known, roi)
+                    s = overlap(template.render(fitted, camera, roi.shape, roi.offset),
+                                observed, known)
+                    if s > score:
+                        score, pose = s, fitted
             assert pose is not None
             tried.append((template.kind, round(score, 4)))
             if best is None or score > best[0]:
@@ -223,6 +238,10 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     other = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
                              np.ones((5, 5), np.uint8)).astype(bool)
     unknown = cand.roi.crop(seg.gasket | other)
+    # and whatever is off the table outside this region (a black box 2 cm away): in the crop,
+    # the affine fit would otherwise lean towards it (corner angles +1.6 to +2.3 degrees)
+    region = cand.roi.crop(cv2.dilate(cand.mask.astype(np.uint8), grow)).astype(bool)
+    unknown |= cand.roi.crop(~seg.table) & ~region
     fit = channel_fit(template, pose, camera, image, seg.table, unknown, cand.roi)
     if not fit.ok:
         # a dark object pressed against the body also bends the fit: without its blob, the
@@ -243,6 +262,26 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     else:
         estimate = channel_estimate(template.channel, pose, score)
     return ChannelDetection(estimate, template, pose, cand, tried, skel_px, fit)
+
+
+def _where_they_differ(template: Template, fits: list[tuple[float, Pose2D]],
+                       camera: CameraModel, observed: np.ndarray, known: np.ndarray,
+                       roi: Roi) -> tuple[float, Pose2D]:
+    """Of two fits a half turn apart, the one the image agrees with where they differ.
+
+    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by a few mm)
+    fits both ways with overlaps within noise (0.890 against 0.888), and the wrong way is
+    about 4 mm off; the pixels where the two silhouettes differ are the only ones that tell.
+    """
+    masks = [template.render(p, camera, roi.shape, roi.offset) > 0 for _, p in fits]
+    # the pixel each side of the observed outline is the body's blended edge, where both
+    # fits differ by a sliver all along the sides; only pixels off it say which end is where
+    dark = observed.astype(np.uint8)
+    edge = cv2.dilate(dark, np.ones((3, 3), np.uint8)) > cv2.erode(dark, np.ones((3, 3),
+                                                                                  np.uint8))
+    differ = (masks[0] != masks[1]) & known & ~edge
+    votes = [np.count_nonzero(differ & (m == observed)) for m in masks]
+    return fits[int(np.argmax(votes))]
 
 
 def _observation(cand: Candidate, seg: Segmentation,

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from bt_gasket.backends.base import CameraModel, Frame
+from bt_gasket.geometry.visibility import box_corners, in_image
 
 OVERHEAD_HEIGHT = 0.971
 
@@ -66,6 +67,33 @@ def camera_model(model: mujoco.MjModel, data: mujoco.MjData, name: str, width: i
     return CameraModel(K=K, width=width, height=height, cam_to_world=cam_to_world)
 
 
+TOOL_BODY = "hand"  # the gripper: the hand and every body under it (the pads)
+
+
+def in_view(model: mujoco.MjModel, data: mujoco.MjData, camera: CameraModel) -> tuple[str, ...]:
+    """("gripper",) when a geom of the tool (its posed bounding box) projects into this
+    camera's image, else (). The arm (--arm) is not listed: from home its base shows at the
+    overhead image's edge, and a grey class for it there would only split the scene's."""
+    tool = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
+    for g in np.flatnonzero(np.isin(model.geom_bodyid, _subtree(model, tool))):
+        rotation = data.geom_xmat[g].reshape(3, 3)
+        centre = data.geom_xpos[g] + rotation @ model.geom_aabb[g, :3]
+        if in_image(camera, box_corners(centre, rotation, model.geom_aabb[g, 3:])):
+            return ("gripper",)
+    return ()
+
+
+def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
+    """The body and every body under it (MuJoCo lists parents before children)."""
+    if root < 0:
+        return []
+    out = [root]
+    for b in range(root + 1, model.nbody):
+        if model.body_parentid[b] in out:
+            out.append(b)
+    return out
+
+
 class Cameras:
     """Renders named cameras headless (EGL by default), reusing one renderer per size."""
 
@@ -88,9 +116,9 @@ class Cameras:
         renderer = self._renderer(spec.width, spec.height)
         renderer.update_scene(data, camera=name)
         image = renderer.render().copy()
-        return Frame(image=image, camera=camera_model(self._model, data, name, spec.width,
-                                                      spec.height),
-                     stamp=float(data.time), name=name)
+        model = camera_model(self._model, data, name, spec.width, spec.height)
+        return Frame(image=image, camera=model, stamp=float(data.time), name=name,
+                     in_view=in_view(self._model, data, model))
 
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         key = (width, height)
