@@ -36,6 +36,7 @@ from bt_gasket.planning.grasp import (
     Gripper,
     find_pick,
     jaw_clearance,
+    may_stand_raised,
     pick_height,
     pick_place_yaws,
 )
@@ -155,8 +156,13 @@ class PickPlace(MotionSkill):
         margin = p.end_margin / g_len
         g_safe = min(max(g, margin), 1.0 - margin)
         attempt = self._attempts.get((seg, round(c, 6)), 0)
-        if attempt:
-            g_safe += (1 if attempt % 2 else -1) * ((attempt + 1) // 2) * self.retry_shift / g_len
+        # a rope beside the body next to a stretch on it may stand in the air: each point
+        # is tried on the table, then raised, before the pick moves along the gasket
+        raisable = may_stand_raised(gasket, channel, spec, 1.0 - g_safe if flipped else g_safe)
+        raised = raisable and attempt % 2 == 1
+        shift = attempt // 2 if raisable else attempt
+        if shift:
+            g_safe += (1 if shift % 2 else -1) * ((shift + 1) // 2) * self.retry_shift / g_len
             g_safe = min(max(g_safe, margin), 1.0 - margin)
         rim = channel_est.rim_height
         gripper = self.gripper()
@@ -172,7 +178,7 @@ class PickPlace(MotionSkill):
         cy, sy = math.cos(choice.yaw_offset), math.sin(choice.yaw_offset)
         along = np.array([cy * t_phys[0] - sy * t_phys[1], sy * t_phys[0] + cy * t_phys[1]])
         pick_xy = rope_xy + choice.offset * np.array([-along[1], along[0]])
-        pick_z, where = pick_height(channel.distance(rope_xy), spec, rim, gripper)
+        pick_z, where = pick_height(channel.distance(rope_xy), spec, rim, gripper, raised)
         yaw_pick, yaw_place = pick_place_yaws(t_gasket, channel.tangent(u))
         yaw_pick, yaw_place = yaw_pick + choice.yaw_offset, yaw_place + choice.yaw_offset
         place_xy = channel.point(u)

@@ -21,6 +21,11 @@ from bt_gasket.geometry.paths import Polyline
 PICK_SHIFT_STEP = 0.005  # m along the gasket between the picks tried
 PICK_OFFSETS = 7  # tool offsets across the rope tried at each, nearest the rope first
 ROPE_CLEARANCE = 0.002  # m the open jaw keeps from the rope when offset across it
+# m along the gasket from a stretch on the channel body within which a rope beside the body
+# may stand in the air: levered over the body's outer edge by a seated stretch, a rope as
+# stiff as the gasket (EI about 1.4e-3 N m^2) droops only about 15 mm over a 115 mm
+# overhang (w L^4 / 8 EI), so its free end can stay above the rim well clear of the body
+RAISED_REACH = 0.12
 
 
 class PickBlocked(ValueError):
@@ -42,6 +47,7 @@ class Gripper:
     grasp_z: float = 0.003  # TCP height picking a rope on the table
     mouth_grasp_dz: float = 0.0015  # TCP above the rim picking a rope resting in the mouth
     rope_radius: float = GasketSpec().diameter / 2
+    raised_grasp_dz: float = 0.003  # TCP above the rim picking a rope standing in the air
     # jaw yaws tried, rad from across the rope, in order: a rope meeting the wall at an angle
     # is often clear when the pads turn to lie along the wall
     yaw_offsets: tuple[float, ...] = (0.0,)
@@ -62,15 +68,38 @@ class PickChoice:
 
 
 def pick_height(lateral: float, spec: ChannelDef, rim: float,
-                gripper: Gripper) -> tuple[float, str]:
-    """(TCP height, where) for a rope whose axis lies lateral metres from the centreline."""
+                gripper: Gripper, raised: bool = False) -> tuple[float, str]:
+    """(TCP height, where) for a rope whose axis lies lateral metres from the centreline.
+
+    `raised`: a rope beside the body is taken to stand in the air (`may_stand_raised`), and
+    is picked with the jaws' tips at the rim's height instead of on the table.
+    """
     if lateral <= spec.inner_width / 2:
         return rim + gripper.mouth_grasp_dz, "in the mouth"
     # only a rope wholly on the top face counts as on it: one beside the wall is on the
     # table, and a wrong guess there would close the jaws a rim's height above it
     if lateral <= spec.body_width / 2 - gripper.rope_radius - gripper.wall_margin:
         return rim + gripper.grasp_z, "on the channel"
+    if raised:
+        return rim + gripper.raised_grasp_dz, "raised beside the channel"
     return gripper.grasp_z, "on the table"
+
+
+def may_stand_raised(gasket: Polyline, channel: Polyline, spec: ChannelDef, phys: float,
+                     reach: float = RAISED_REACH) -> bool:
+    """Whether the rope at physical fraction phys, beside the channel body, has a stretch on
+    the body within `reach` along the gasket.
+
+    A single overhead camera cannot tell a rope on the table from one standing in the air
+    above it, and a rope whose neighbour lies seated or on the rim is levered over the
+    body's outer edge: its free end can stand at the rim's height or higher, where jaws
+    closed at table height close under it (the zipper's lay past a seated corner).
+    """
+    length = max(gasket.length, 1e-9)
+    fractions = np.linspace(max(phys - reach / length, 0.0), min(phys + reach / length, 1.0),
+                            25)
+    points = np.array([gasket.point(float(f)) for f in fractions])
+    return bool(np.min(channel.distances(points)) <= spec.body_width / 2)
 
 
 def jaw_clearance(channel: Polyline, body_half: float, centre: np.ndarray, across: np.ndarray,
