@@ -165,10 +165,13 @@ def test_zipper_tree_on_an_open_channel_fails_with_the_reason(capsys) -> None:
 
 @pytest.mark.twin
 @pytest.mark.xfail(strict=False, reason=(
-    "regression found at the fourth stop's merge, cause not isolated: on seed 7 the zipper "
-    "now ends with 0 aligned (the gasket dragged out of view, 6 missed grasps, presses over "
-    "an empty groove); the shared pick subtree, press travel and cell speeds (issue 16) and "
-    "the rope's edges (issue 12) changed at that merge; see issue 13's note"))
+    "issue 12's inextensible rope edges (the edge solimp in backends/mujoco/rope.py): with "
+    "that one attribute reverted the fourth stop's merge scores the pre-merge 0.39/0.21 "
+    "exactly. The 6 missed grasps were the free end levered 2-5 cm into the air past the "
+    "seated corner (now picked raised after one miss); what remains is physical: the "
+    "rope no longer stretches, so the lay onto side 1 lifts the seated long side out of "
+    "the groove (insertion 0.21 -> 0) and the slides round the corners drag it off the "
+    "mouth (docs/results.md, closed channels, fifth stop)"))
 def test_zipper_tree_seats_the_long_side_of_the_trapezoid(capsys) -> None:
     # on the 41-vertex elastic rope (the default before issue 12), where the zipper was tuned:
     # on today's fine rope its first placement does not hold on the mouth (issue 13's notes)
