@@ -167,3 +167,55 @@ def test_a_sleeping_plastic_rope_skips_its_yield_check_and_ends_in_the_same_stat
             assert (len(calls) == steps) if every_step else (len(calls) < steps)
             ends.append((physics.data.qpos.copy(), physics.rope.rest.copy()))
     assert np.array_equal(ends[0][0], ends[1][0]) and np.array_equal(ends[0][1], ends[1][1])
+
+
+def _reference_yield(plastic, data: mujoco.MjData) -> bool:
+    """BendPlasticity.step as first written (plasticity.py's own numpy helpers, one hinge at a
+    time in the carry): the fast check must give the same bits."""
+    from bt_gasket.backends.mujoco.plasticity import _align, _min_rotate, _rotate, _turns
+
+    rope = plastic.rope
+    x = rope.positions(data)
+    t, phi = _turns(x)
+    tr, psi = _turns(rope.rest)
+    psi = _min_rotate(tr[:-1], t[:-1], psi)
+    excess = phi - psi
+    size = np.linalg.norm(excess, axis=1)
+    over = size > plastic.yield_bend
+    if not np.any(over):
+        return False
+    psi[over] += excess[over] * (1 - plastic.yield_bend / size[over])[:, None]
+    turned = _rotate(psi, t[:-1])
+    edge = np.empty_like(t)
+    edge[0] = t[0]
+    for i in range(len(psi)):
+        edge[i + 1] = _min_rotate(t[i], edge[i], turned[i])
+    lengths = np.linalg.norm(np.diff(rope.rest, axis=0), axis=1)[:, None]
+    new = _align(np.vstack([np.zeros(3), np.cumsum(edge * lengths, axis=0)]), x)
+    plastic.model.body_pos[rope.vertex_bodies] = new
+    rope.rest[:] = new
+    rope.set_positions_keep_velocity(data, x)
+    return True
+
+
+def test_the_vectorised_yield_check_is_the_per_hinge_law_bit_for_bit() -> None:
+    fine = {"rope.vertices": 121, "rope.yield_curvature": 20.0}
+    twins = [MujocoBackend("curved", seed=3, overrides=fine, settle=False) for _ in range(2)]
+    fast, reference = (t.physics for t in twins)
+    rng = np.random.default_rng(7)
+    yielded = 0
+    for step in range(60):  # a settling rope, nudged by noise from below to above the yield
+        noise = rng.normal(0.0, (1e-6, 1e-4, 2e-3)[step % 3], fast.rope.count * 3)
+        for physics in (fast, reference):
+            physics.data.qpos[physics.rope.qpos_adr[0]:][:noise.size] += noise
+            mujoco.mj_step(physics.model, physics.data)
+        assert fast.plasticity is not None and reference.plasticity is not None
+        got = fast.plasticity.step(fast.data)
+        assert got == _reference_yield(reference.plasticity, reference.data)
+        yielded += got
+        assert np.array_equal(fast.data.qpos, reference.data.qpos)
+        assert np.array_equal(fast.rope.rest, reference.rope.rest)
+        assert np.array_equal(fast.model.body_pos, reference.model.body_pos)
+    assert 10 < yielded < 60  # both branches were taken
+    for twin in twins:
+        twin.close()

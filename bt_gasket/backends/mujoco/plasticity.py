@@ -76,6 +76,7 @@ class BendPlasticity:
         self.spacing = float(np.linalg.norm(np.diff(rest, axis=0), axis=1).mean())
         self.yield_bend = yield_curvature * self.spacing
         self.yields = 0  # steps on which some vertex yielded
+        self._check = _YieldCheck(rope)
 
     def rest_curvature(self) -> np.ndarray:
         """|rest curvature| (1/m) at each interior vertex."""
@@ -100,18 +101,13 @@ class BendPlasticity:
 
     def step(self, data: mujoco.MjData) -> bool:
         """After mj_step: yield where needed; True when the rest shape moved."""
-        rest = self.rope.rest
-        x = self.rope.positions(data)
-        t, phi = _turns(x)
-        tr, psi = _turns(rest)
-        psi = _min_rotate(tr[:-1], t[:-1], psi)  # the rest bend in the current vertex frame
-        excess = phi - psi
-        size = np.linalg.norm(excess, axis=1)
-        over = size > self.yield_bend
-        if not np.any(over):
+        check = self._check
+        if not check.excess_over(data, self.yield_bend):
             return False
-        psi[over] += excess[over] * (1 - self.yield_bend / size[over])[:, None]
-        self._set_rest(data, x, t, psi)
+        size, psi = check.size, check.psi  # copies, in the (N, 3) layout
+        over = size > self.yield_bend
+        psi[over] += check.excess[over] * (1 - self.yield_bend / size[over])[:, None]
+        self._set_rest(data, check.x, check.t, psi)
         self.yields += 1
         return True
 
@@ -122,15 +118,183 @@ class BendPlasticity:
         turned = _rotate(psi, t[:-1])  # each next rest edge, in the current frame
         edge = np.empty_like(t)
         edge[0] = t[0]
-        # Carry each step over to the rest's own frame: the minimal rotation t[i] -> edge[i].
-        for i in range(len(psi)):
-            edge[i + 1] = _min_rotate(t[i], edge[i], turned[i])
+        # Carry each step over to the rest's own frame: the minimal rotation t[i] -> edge[i]
+        # (a recurrence, so one hinge at a time, in floats: _min_rotate's arithmetic).
+        _carry(t[:-1].tolist(), turned.tolist(), edge)
         lengths = np.linalg.norm(np.diff(self.rope.rest, axis=0), axis=1)[:, None]
         new = np.vstack([np.zeros(3), np.cumsum(edge * lengths, axis=0)])
         new = _align(new, x)
         self.model.body_pos[self.rope.vertex_bodies] = new
         self.rope.rest[:] = new
         self.rope.set_positions_keep_velocity(data, x)
+
+
+def _carry(t: list[list[float]], turned: list[list[float]], edge: np.ndarray) -> None:
+    """edge[i + 1] = _min_rotate(t[i], edge[i], turned[i]) for each hinge i, in order: the same
+    operations in the same order as the numpy version (np.einsum adds three products as
+    (first + last) + middle), so the same bits."""
+    b0, b1, b2 = (float(v) for v in edge[0])
+    rows = []
+    for (a0, a1, a2), (p0, p1, p2) in zip(t, turned, strict=True):
+        k0, k1, k2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        sin = math.sqrt(k0 * k0 + k1 * k1 + k2 * k2)
+        cos = (a0 * b0 + a2 * b2) + a1 * b1  # np.einsum's order over three terms
+        m = 1e-15 if sin < 1e-15 else sin  # np.maximum: NaN stays NaN
+        k0, k1, k2 = k0 / m, k1 / m, k2 / m
+        kp, om = (k0 * p0 + k2 * p2) + k1 * p1, 1 - cos
+        c0, c1, c2 = k1 * p2 - k2 * p1, k2 * p0 - k0 * p2, k0 * p1 - k1 * p0
+        b0 = p0 * cos + c0 * sin + k0 * kp * om
+        b1 = p1 * cos + c1 * sin + k1 * kp * om
+        b2 = p2 * cos + c2 * sin + k2 * kp * om
+        rows.append((b0, b1, b2))
+    edge[1:] = rows
+
+
+class _YieldCheck:
+    """The per-step part of BendPlasticity.step, over all hinges at once.
+
+    The same operations in the same order as _turns and _min_rotate, so the same bits, but
+    without the per-call overhead of np.cross and np.linalg.norm: vectors are stored by
+    component ((3, n), each row contiguous) in preallocated buffers, and twice over
+    ([v0 v1 v2 v0 v1 v2]), so a cross product is rows 1:4 times rows 2:5 minus rows 2:5 times
+    rows 1:4, three array operations. The rest shape's edges and bends are kept until the
+    rest shape changes.
+    """
+
+    def __init__(self, rope: RopeState) -> None:
+        self.rope = rope
+        n = rope.count
+        e, h = max(n - 1, 0), max(n - 2, 0)
+        q = rope.qpos_adr
+        # The rope's qpos is one block when the vertex joints follow each other (the twin).
+        self._block = (slice(int(q[0]), int(q[0]) + 3 * n)
+                       if n > 1 and bool((np.diff(q) == 3).all()) else None)
+        self._x = np.empty((3, n))
+        self._d = np.empty((3, e))
+        self._dd = np.empty((3, e))
+        self._len = np.empty(e)
+        self._t6 = np.empty((6, e))
+        self._c = np.empty((3, h))
+        self._tmp = np.empty((3, h))
+        self._s = np.empty(h)
+        self._s2 = np.empty(h)
+        self._cos = np.empty(h)
+        self._angle = np.empty(h)
+        self._phi = np.empty((3, h))
+        self._k6 = np.empty((6, h))
+        self._kn = np.empty(h)
+        self._kcos = np.empty(h)
+        self._kp = np.empty(h)
+        self._om = np.empty(h)
+        self._a = np.empty((3, h))
+        self._psi = np.empty((3, h))
+        self._excess = np.empty((3, h))
+        self._size = np.empty(h)
+        self._over = np.empty(h, dtype=bool)
+        self._rest_seen = b""
+        self._tr6 = np.empty((6, e))
+        self._psi6 = np.empty((6, h))
+
+    # What step() reads after a yield, in the (N, 3) layout of the rest of the module.
+    @property
+    def x(self) -> np.ndarray:
+        return self._x.T.copy()
+
+    @property
+    def t(self) -> np.ndarray:
+        return self._t6[:3].T.copy()
+
+    @property
+    def psi(self) -> np.ndarray:
+        return self._psi.T.copy()
+
+    @property
+    def excess(self) -> np.ndarray:
+        return self._excess.T.copy()
+
+    @property
+    def size(self) -> np.ndarray:
+        return self._size.copy()
+
+    def _rest_frame(self) -> None:
+        rest = self.rope.rest
+        seen = rest.tobytes()  # the rest shape is also written from outside (relax, restore)
+        if seen == self._rest_seen:
+            return
+        tr, psi = _turns(rest)
+        self._tr6[:3] = tr.T
+        self._tr6[3:] = tr.T
+        self._psi6[:3] = psi.T
+        self._psi6[3:] = psi.T
+        self._rest_seen = seen
+
+    def excess_over(self, data: mujoco.MjData, yield_bend: float) -> bool:
+        """Whether some hinge's bend excess exceeds the yield bend (then x, t, psi, excess
+        and size hold what step() needs)."""
+        self._rest_frame()
+        rest, x = self.rope.rest, self._x
+        if self._block is not None:
+            np.add(rest.T, data.qpos[self._block].reshape(-1, 3).T, out=x)
+        else:
+            x[:] = self.rope.positions(data).T
+        # _turns(x): unit edges t, turning vectors phi
+        d, t6, lng = self._d, self._t6, self._len
+        np.subtract(x[:, 1:], x[:, :-1], out=d)
+        _norm(d, self._dd, lng)
+        np.maximum(lng, 1e-15, out=lng)
+        np.divide(d, lng, out=t6[:3])
+        t6[3:] = t6[:3]
+        c, tmp, s = self._c, self._tmp, self._s
+        _cross(t6[:, :-1], t6[:, 1:], c, tmp)
+        _norm(c, tmp, s)
+        _dot(t6[:3, :-1], t6[:3, 1:], tmp, self._cos)
+        angle = np.arctan2(s, self._cos, out=self._angle)
+        np.divide(angle, np.maximum(s, 1e-15, out=self._s2), out=angle)
+        np.multiply(c, angle, out=self._phi)
+        # _min_rotate(tr[:-1], t[:-1], rest bends): the rest bends in the current frames
+        tr6, p6, k6, kn = self._tr6, self._psi6, self._k6, self._kn
+        k, p = k6[:3], p6[:3]
+        _cross(tr6[:, :-1], t6[:, :-1], k, tmp)
+        _norm(k, tmp, kn)
+        kcos = _dot(tr6[:3, :-1], t6[:3, :-1], tmp, self._kcos)
+        np.divide(k, np.maximum(kn, 1e-15, out=self._s2), out=k)
+        k6[3:] = k
+        psi, a = self._psi, self._a
+        np.multiply(p, kcos, out=psi)
+        _cross(k6, p6, a, tmp)
+        np.multiply(a, kn, out=a)
+        np.add(psi, a, out=psi)
+        kp = _dot(k, p, tmp, self._kp)
+        om = np.subtract(1, kcos, out=self._om)
+        np.multiply(k, kp, out=a)
+        np.multiply(a, om, out=a)
+        np.add(psi, a, out=psi)
+        np.subtract(self._phi, psi, out=self._excess)
+        _norm(self._excess, a, self._size)
+        return bool(np.greater(self._size, yield_bend, out=self._over).any())
+
+
+def _cross(a6: np.ndarray, b6: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
+    """np.cross of the columns of a and b, each stored twice over by component:
+    (a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0), formed as np.cross forms them."""
+    np.multiply(a6[1:4], b6[2:5], out=out)
+    np.multiply(a6[2:5], b6[1:4], out=tmp)
+    np.subtract(out, tmp, out=out)
+
+
+def _norm(v: np.ndarray, tmp: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(v.T, axis=-1): (v0^2 + v1^2) + v2^2 (add.reduce's order), then sqrt."""
+    np.multiply(v, v, out=tmp)
+    np.add(tmp[0], tmp[1], out=out)
+    np.add(out, tmp[2], out=out)
+    return np.sqrt(out, out=out)
+
+
+def _dot(a: np.ndarray, b: np.ndarray, tmp: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """np.einsum("ij,ij->i", a.T, b.T): einsum adds three products as (first + last) + middle."""
+    np.multiply(a, b, out=tmp)
+    np.add(tmp[0], tmp[2], out=out)
+    return np.add(out, tmp[1], out=out)
 
 
 def _align(points: np.ndarray, target: np.ndarray) -> np.ndarray:
