@@ -221,24 +221,13 @@ class _YieldCheck:
         seen = rest.tobytes()  # the rest shape is also written from outside (relax, restore)
         if seen == self._rest_seen:
             return
-        tr, psi = _turns(rest)
-        self._tr6[:3] = tr.T
-        self._tr6[3:] = tr.T
-        self._psi6[:3] = psi.T
-        self._psi6[3:] = psi.T
+        self._turns_into(np.ascontiguousarray(rest.T), self._tr6, self._psi6[:3])
+        self._psi6[3:] = self._psi6[:3]
         self._rest_seen = seen
 
-    def excess_over(self, data: mujoco.MjData, yield_bend: float) -> bool:
-        """Whether some hinge's bend excess exceeds the yield bend (then x, t, psi, excess
-        and size hold what step() needs)."""
-        self._rest_frame()
-        rest, x = self.rope.rest, self._x
-        if self._block is not None:
-            np.add(rest.T, data.qpos[self._block].reshape(-1, 3).T, out=x)
-        else:
-            x[:] = self.rope.positions(data).T
-        # _turns(x): unit edges t, turning vectors phi
-        d, t6, lng = self._d, self._t6, self._len
+    def _turns_into(self, x: np.ndarray, t6: np.ndarray, phi: np.ndarray) -> None:
+        """_turns(x.T): unit edges into t6 (twice over), turning vectors into phi."""
+        d, lng = self._d, self._len
         np.subtract(x[:, 1:], x[:, :-1], out=d)
         _norm(d, self._dd, lng)
         np.maximum(lng, 1e-15, out=lng)
@@ -250,7 +239,20 @@ class _YieldCheck:
         _dot(t6[:3, :-1], t6[:3, 1:], tmp, self._cos)
         angle = np.arctan2(s, self._cos, out=self._angle)
         np.divide(angle, np.maximum(s, 1e-15, out=self._s2), out=angle)
-        np.multiply(c, angle, out=self._phi)
+        np.multiply(c, angle, out=phi)
+
+    def excess_over(self, data: mujoco.MjData, yield_bend: float) -> bool:
+        """Whether some hinge's bend excess exceeds the yield bend (then x, t, psi, excess
+        and size hold what step() needs)."""
+        self._rest_frame()
+        rest, x = self.rope.rest, self._x
+        if self._block is not None:
+            np.add(rest.T, data.qpos[self._block].reshape(-1, 3).T, out=x)
+        else:
+            x[:] = self.rope.positions(data).T
+        t6 = self._t6
+        self._turns_into(x, t6, self._phi)
+        tmp = self._tmp
         # _min_rotate(tr[:-1], t[:-1], rest bends): the rest bends in the current frames
         tr6, p6, k6, kn = self._tr6, self._psi6, self._k6, self._kn
         k, p = k6[:3], p6[:3]
