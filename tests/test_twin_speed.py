@@ -219,3 +219,15 @@ def test_the_vectorised_yield_check_is_the_per_hinge_law_bit_for_bit() -> None:
     assert 10 < yielded < 60  # both branches were taken
     for twin in twins:
         twin.close()
+
+
+def test_the_sequence_digest_is_repeatable_and_tells_scenes_apart() -> None:
+    from bt_gasket.bench.scripted import main as scripted_main
+    from bt_gasket.bench.scripted import sequence_hash
+
+    coarse = {"rope.vertices": 41, "rope.young": 1.0e6, "rope.yield_curvature": 0.0}
+    first = sequence_hash("straight", 0, coarse, presses=(0.5,), slides=())
+    assert sequence_hash("straight", 0, coarse, presses=(0.5,), slides=()) == first
+    assert sequence_hash("straight", 1, coarse, presses=(0.5,), slides=()) != first
+    with pytest.raises(SystemExit, match="usage"):
+        scripted_main(["hash", "straight", "zero"])

@@ -124,6 +124,47 @@ def home(backend: Backend) -> Result:
     return run_motion(backend, Home())
 
 
+def state_hash(backend: Backend) -> str:
+    """A digest of the twin's whole simulated state (qpos, qvel and the rope's rest shape,
+    which the bend hysteresis moves): equal digests after the same script mean a speed-up
+    changed nothing it simulates, bit for bit."""
+    import hashlib
+
+    physics = backend.physics  # type: ignore[attr-defined]
+    digest = hashlib.sha256()
+    for array in (physics.data.qpos, physics.data.qvel, physics.rope.rest):
+        digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def sequence_hash(channel: str, seed: int, overrides: dict[str, float] | None = None,
+                  presses: Sequence[float] = (0.5, 0.0, 1.0, 0.25, 0.75),
+                  slides: Sequence[tuple[float, float]] = ((0.5, 1.0), (0.5, 0.0))) -> str:
+    """The state digest after the twin bench's Binary+-like script (a pick-place-press at
+    each channel fraction in `presses`, the slides (from, to), home) on the seed's scene, the
+    true gasket standing in for perception."""
+    from bt_gasket.backends.mujoco import MujocoBackend
+
+    twin = MujocoBackend(channel, seed=seed, overrides=overrides)
+    truth = twin.truth()
+    ch, pose, r = truth.channel, truth.pose, truth.rope_radius
+    v0 = truth.vertices[:, :2]
+    start = ch.point_at(0.0, pose)
+    flip = np.linalg.norm(v0[-1] - start) < np.linalg.norm(v0[0] - start)
+    for s in presses:
+        v = twin.truth().vertices
+        i = round((1.0 - s if flip else s) * (len(v) - 1))
+        a, b = v[max(i - 1, 0), :2], v[min(i + 1, len(v) - 1), :2]
+        pick_place(twin, v[i], b - a, ch, pose, s, r)
+        press_at(twin, ch, pose, s)
+    for s0, s1 in slides:
+        slide_along(twin, ch, pose, s0, s1)
+    home(twin)
+    digest = state_hash(twin)
+    twin.close()
+    return digest
+
+
 def stability_run(channel: str, seed: int, overrides: dict[str, float] | None = None) -> str:
     """One randomised stability trial of the twin's rope: the seed's dropped gasket settles on
     the table; then the same rope, laid on the mouth of the channel from a random arc
@@ -154,14 +195,26 @@ def stability_run(channel: str, seed: int, overrides: dict[str, float] | None = 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """`python -m bt_gasket.bench.scripted stability RUNS [KEY=VALUE ...]`: RUNS seeds per
-    channel of stability_run at the defaults (plus overrides); prints the divergence rate."""
+    channel of stability_run at the defaults (plus overrides); prints the divergence rate.
+    `... hash CHANNEL SEED [KEY=VALUE ...]`: prints sequence_hash (compare it before and
+    after a change that must not change the simulation)."""
     import sys
 
     from bt_gasket.geometry.channels import CHANNEL_KINDS
 
     args = list(sys.argv[1:] if argv is None else argv)
+    usage = ("usage: python -m bt_gasket.bench.scripted stability RUNS [KEY=VALUE ...] | "
+             "hash CHANNEL SEED [KEY=VALUE ...]")
+    if len(args) >= 3 and args[0] == "hash":
+        try:
+            seed, extra = int(args[2]), {k: float(v) for k, _, v in
+                                         (a.partition("=") for a in args[3:])}
+        except ValueError as exc:
+            raise SystemExit(f"{usage} ({exc})") from None
+        print(sequence_hash(args[1], seed, extra or None))
+        return
     if len(args) < 2 or args[0] != "stability":
-        raise SystemExit("usage: python -m bt_gasket.bench.scripted stability RUNS [KEY=VALUE ...]")
+        raise SystemExit(usage)
     runs = int(args[1])
     overrides = {k: float(v) for k, _, v in (a.partition("=") for a in args[2:])}
     diverged = 0
