@@ -231,3 +231,27 @@ def test_the_sequence_digest_is_repeatable_and_tells_scenes_apart() -> None:
     assert sequence_hash("straight", 1, coarse, presses=(0.5,), slides=()) != first
     with pytest.raises(SystemExit, match="usage"):
         scripted_main(["hash", "straight", "zero"])
+
+
+def test_the_resting_rope_bound_skips_checks_and_changes_no_bit() -> None:
+    ends, skipped = [], []
+    for skip in (True, False):
+        with MujocoBackend("straight", seed=0, freeze=False) as twin:  # physics every step
+            plastic = twin.physics.plasticity
+            assert plastic is not None
+            plastic.skip_resting = skip
+            yields, before = plastic.yields, plastic.skipped
+            run_motion(twin, MoveTo(Pose(0.2, 0.1, 0.08, 0.0), speed=0.1))  # the rope rests
+            truth = twin.truth()
+            v = truth.vertices
+            i = len(v) // 2
+            from bt_gasket.bench.scripted import pick_place
+
+            pick_place(twin, v[i], v[i + 1, :2] - v[i - 1, :2], truth.channel, truth.pose,
+                       0.5, truth.rope_radius)  # the rope moves, and is laid where it bends
+            ends.append((twin.data.qpos.copy(), twin.physics.rope.rest.copy(),
+                         plastic.yields - yields))
+            skipped.append(plastic.skipped - before)
+    assert skipped[0] > 500 and skipped[1] == 0
+    assert np.array_equal(ends[0][0], ends[1][0]) and np.array_equal(ends[0][1], ends[1][1])
+    assert ends[0][2] == ends[1][2]

@@ -78,6 +78,21 @@ class BendPlasticity:
         self.yields = 0  # steps on which some vertex yielded
         self._check = _YieldCheck(rope)
 
+    @property
+    def skip_resting(self) -> bool:
+        """Whether a check the resting-rope bound decides is skipped (exact; on by default)."""
+        return self._check.skip_resting
+
+    @skip_resting.setter
+    def skip_resting(self, on: bool) -> None:
+        self._check.skip_resting = bool(on)
+        self._check._ref = None
+
+    @property
+    def skipped(self) -> int:
+        """Checks the resting-rope bound decided (no yield) without the full check."""
+        return self._check.skipped
+
     def rest_curvature(self) -> np.ndarray:
         """|rest curvature| (1/m) at each interior vertex."""
         _, psi = _turns(self.rope.rest)
@@ -194,6 +209,14 @@ class _YieldCheck:
         self._rest_seen = b""
         self._tr6 = np.empty((6, e))
         self._psi6 = np.empty((6, h))
+        # The last full check that yielded nothing, for the resting-rope bound (resting()).
+        self.skip_resting = True
+        self._ref_q = np.empty(3 * n)
+        self._ref_dq = np.empty(3 * n)
+        self._ref: tuple[float, float, float, float] | None = None
+        self._psi_max = 0.0
+        self._theta_max = 0.0
+        self.skipped = 0  # checks decided by the bound
 
     # What step() reads after a yield, in the (N, 3) layout of the rest of the module.
     @property
@@ -224,6 +247,9 @@ class _YieldCheck:
         self._turns_into(np.ascontiguousarray(rest.T), self._tr6, self._psi6[:3])
         self._psi6[3:] = self._psi6[:3]
         self._rest_seen = seen
+        self._ref = None
+        p = self._psi6[:3]
+        self._psi_max = float(np.sqrt((p * p).sum(axis=0)).max(initial=0.0))
 
     def _turns_into(self, x: np.ndarray, t6: np.ndarray, phi: np.ndarray) -> None:
         """_turns(x.T): unit edges into t6 (twice over), turning vectors into phi."""
@@ -238,6 +264,7 @@ class _YieldCheck:
         _norm(c, tmp, s)
         _dot(t6[:3, :-1], t6[:3, 1:], tmp, self._cos)
         angle = np.arctan2(s, self._cos, out=self._angle)
+        self._theta_max = float(angle.max(initial=0.0))
         np.divide(angle, np.maximum(s, 1e-15, out=self._s2), out=angle)
         np.multiply(c, angle, out=phi)
 
@@ -245,6 +272,9 @@ class _YieldCheck:
         """Whether some hinge's bend excess exceeds the yield bend (then x, t, psi, excess
         and size hold what step() needs)."""
         self._rest_frame()
+        if self._ref is not None and self.skip_resting and self._resting(data, yield_bend):
+            self.skipped += 1
+            return False
         rest, x = self.rope.rest, self._x
         if self._block is not None:
             np.add(rest.T, data.qpos[self._block].reshape(-1, 3).T, out=x)
@@ -273,7 +303,40 @@ class _YieldCheck:
         np.add(psi, a, out=psi)
         np.subtract(self._phi, psi, out=self._excess)
         _norm(self._excess, a, self._size)
-        return bool(np.greater(self._size, yield_bend, out=self._over).any())
+        over = bool(np.greater(self._size, yield_bend, out=self._over).any())
+        if not over and self._block is not None and self.skip_resting:
+            np.copyto(self._ref_q, data.qpos[self._block])
+            cos_min = float(kcos.min(initial=1.0))
+            self._ref = (float(self._size.max(initial=0.0)), float(self._len.min()),
+                         self._theta_max, math.acos(max(-1.0, min(1.0, cos_min))))
+        return over
+
+    def _resting(self, data: mujoco.MjData, yield_bend: float) -> bool:
+        """True when no hinge can exceed the yield bend, proven from how far the rope moved
+        since the last full check that found none (same rest shape), so the full check would
+        also say no (a check that yields nothing changes nothing: skipping it is exact).
+
+        With every vertex within d of its place then (d: the largest qpos change times
+        sqrt 3, plus rounding), each unit edge moves by at most D = 4 d / l_min (an edge's
+        ends move by 2 d; |u(e') - u(e)| <= 2 |e' - e| / |e|). A bend phi = (a x b) g(theta),
+        g = theta / sin theta, changes by at most pi (|da| + |db|) while theta <= pi / 2
+        (|a' x b' - a x b| <= |da| + |db|, g <= pi / 2, g' <= 1, |d theta| <= pi / 2 (|da| +
+        |db|)); the rest bend turned into the current frame, R(tr -> a) psi, by at most
+        5 |psi| |da| while the angle tr -> a stays under pi / 2 (|dR| <= 5 |da| from R = I +
+        [w]x + w w^T / (1 + c) - (1 - c) I). So each excess moves by at most
+        (2 pi + 5 |psi|max) D; the conditions are kept with the same margin."""
+        assert self._ref is not None and self._block is not None
+        size_max, l_min, theta_max, phi_max = self._ref
+        dq = self._ref_dq
+        np.subtract(data.qpos[self._block], self._ref_q, out=dq)
+        np.abs(dq, out=dq)
+        d = (float(dq.max()) * math.sqrt(3.0) + 1e-12)
+        turn = 4.0 * d / l_min
+        limit = math.pi / 2 - 1e-6
+        return bool((size_max + (2 * math.pi + 5 * self._psi_max) * turn
+                     < yield_bend * (1 - 1e-9))
+                    and theta_max + math.pi * turn <= limit
+                    and phi_max + math.pi / 2 * turn <= limit)
 
 
 def _cross(a6: np.ndarray, b6: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
