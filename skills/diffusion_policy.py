@@ -101,13 +101,19 @@ class DiffusionPolicy(Skill):
         from bt_gasket.learning import observation as obs
 
         backend = self.require_backend()
-        frame = backend.capture("overhead")
-        if now + 1e-9 >= self._next_look:
+        looking = now + 1e-9 >= self._next_look
+        wants_image = getattr(self.policy, "obs", "image") != "lowdim"
+        # a render costs about 13 ms of CPU: the low-dimensional policy renders at look_every
+        frame = backend.capture("overhead") if looking or wants_image else None
+        if looking:
             self._look(frame, now)
             self._next_look += self.params.look_every
-        return {"image": obs.resize(frame.image, self.params.image_size),
-                "state": obs.proprio(backend),
-                "env": obs.environment_state(self._channel, self._gasket)}
+        sample = {"state": obs.proprio(backend),
+                  "env": obs.environment_state(self._channel, self._gasket)}
+        if wants_image:
+            assert frame is not None
+            sample["image"] = obs.resize(frame.image, self.params.image_size)
+        return sample
 
     def _look(self, frame: Any, now: float) -> None:
         """Perceive channel (once) and gasket; a look that fails keeps the last estimates."""

@@ -93,6 +93,30 @@ def test_receding_horizon_on_the_twin(twin: Backend) -> None:
     assert twin.physics.tool.gap(twin.physics.data) == pytest.approx(0.03, abs=3e-3)
 
 
+class TowardLowdim(Toward):
+    obs = "lowdim"
+
+
+def test_a_low_dimensional_policy_gets_the_perceived_scene_and_no_image(twin: Backend) -> None:
+    """The low-dimensional policy sees keypoints and channel pose from the skill's looks; no
+    image is rendered for it between looks."""
+    made: list[TowardLowdim] = []
+
+    def factory() -> TowardLowdim:
+        made.append(TowardLowdim())
+        return made[-1]
+
+    register_policy("toward_lowdim", factory)
+    root = load_tree_string(policy_tree("stub:toward_lowdim", max_time=1.0))
+    result = run_tree(root, twin, period=0.02, time_limit=10)
+    assert result.status == "SUCCESS", result.reason
+    first = made[-1].calls[0][-1]
+    assert "image" not in first and first["state"].shape == (6,)
+    env = first["env"]  # 8 gasket points (x, y), then channel x, y, cos yaw, sin yaw
+    assert env.shape == (20,) and np.abs(env[:16]).min() > 0  # the gasket was perceived
+    assert env[18] ** 2 + env[19] ** 2 == pytest.approx(1.0, abs=1e-4)  # and the channel
+
+
 def test_a_policy_that_holds_still_ends_the_skill(twin: Backend) -> None:
     root = load_tree_string(policy_tree(stub("still", still=True), idle_chunks=2))
     result = run_tree(root, twin, period=0.02, time_limit=30)
