@@ -197,8 +197,13 @@ class DiffusionPolicy(Skill):
             return self.fail(f"the policy commanded an unsafe target: {exc}",
                              FailureCode.MOTION_FAILED)
         self._chunk_start = backend.tcp_pose().position
+        # where the tool is, its jaws and the perceived progress: what a trial's tick log
+        # needs to tell whether the policy picks, places in the mouth and presses
+        share = f"{self.share:.0%}" if self.share is not None else "?"
+        state = history[-1]["state"]
         self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms, "
-                                 f"{len(chunk)} actions")
+                                 f"{len(chunk)} actions; tool z {state[2] * 1000:.0f} mm, "
+                                 f"jaws {state[4] * 1000:.0f} mm, {share} filled")
         return Status.RUNNING
 
     def _release_and_fail(self) -> Status:
