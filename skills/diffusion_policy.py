@@ -7,7 +7,8 @@ period, through the backend's Servo motion and its safety envelope), as Chi et a
 their policy. It ends SUCCESS once `idle_chunks` chunks in a row moved the tool less than
 `idle_motion` (the policy has finished and holds still) or at `max_time`, and lets the tree
 judge the result; a refused or failed servo is its FAILURE. Inference time per call is kept
-(`inference_ms`) and shown in the feedback.
+(`inference_ms`, wall; `inference_cpu_ms`, this thread's CPU, the figure that does not
+grow with the machine's load) and shown in the feedback.
 
 Every `look_every` s it perceives the scene from the overhead frame (the channel once, then
 the gasket): the low-dimensional policy's keypoints come from that look, as the
@@ -65,6 +66,7 @@ class DiffusionPolicy(Skill):
         super().__init__(*args, **kwargs)
         self.policy: Any = None
         self.inference_ms: list[float] = []
+        self.inference_cpu_ms: list[float] = []
         self._history: deque[dict[str, np.ndarray]] = deque()
         self._handle: Any = None
         self._next_obs = 0.0
@@ -177,10 +179,12 @@ class DiffusionPolicy(Skill):
     def _infer_and_servo(self, backend: Any) -> Status:
         history = list(self._history)
         history = history[:1] * (int(self.policy.n_obs_steps) - len(history)) + history
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         actions = np.asarray(self.policy.predict(history))
         ms = (time.perf_counter() - t0) * 1000.0
+        cpu = (time.thread_time() - c0) * 1000.0
         self.inference_ms.append(ms)
+        self.inference_cpu_ms.append(cpu)
         first = int(self.policy.n_obs_steps) - 1
         n = self.params.n_action_steps or int(self.policy.n_action_steps)
         chunk = actions[first:first + n]
@@ -201,7 +205,8 @@ class DiffusionPolicy(Skill):
         # needs to tell whether the policy picks, places in the mouth and presses
         share = f"{self.share:.0%}" if self.share is not None else "?"
         state = history[-1]["state"]
-        self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms, "
+        self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms "
+                                 f"({cpu:.0f} ms CPU), "
                                  f"{len(chunk)} actions; tool z {state[2] * 1000:.0f} mm, "
                                  f"jaws {state[4] * 1000:.0f} mm, {share} filled")
         return Status.RUNNING

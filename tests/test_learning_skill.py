@@ -90,6 +90,7 @@ def test_receding_horizon_on_the_twin(twin: Backend) -> None:
     assert 0.08 < moved < 0.17
     skill = root
     assert len(skill.inference_ms) == 4 and all(ms >= 0 for ms in skill.inference_ms)
+    assert len(skill.inference_cpu_ms) == 4 and all(ms >= 0 for ms in skill.inference_cpu_ms)
     assert twin.physics.tool.gap(twin.physics.data) == pytest.approx(0.03, abs=3e-3)
 
 
