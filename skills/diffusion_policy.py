@@ -45,7 +45,9 @@ class DiffusionPolicy(Skill):
         n_action_steps: int | None = Field(None, ge=1, description="actions executed per "
                                            "inference (default: the policy's, 8)")
         rate: float = Field(10.0, gt=0, le=50, description="control rate, Hz (the data's)")
-        speed: float = Field(0.1, gt=0, description="m/s cap on the servo's tool speed")
+        speed: float = Field(0.25, gt=0, description="m/s cap on the servo's tool speed "
+                             "(the demonstrator's MoveTo speed: a lower cap lags the policy "
+                             "behind its own plan)")
         max_time: float = Field(540.0, gt=0, description="s of backend time before it stops")
         idle_chunks: int = Field(3, ge=1, description="chunks without motion that end it")
         idle_motion: float = Field(0.002, ge=0, description="m a chunk must move the tool")
