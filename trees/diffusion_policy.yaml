@@ -12,4 +12,6 @@ root:
     children:
       - home: {}
       - diffusion_policy: {policy: policy, max_time: 540}
+      # the policy writes no /channel: look at the whole scene so finish can judge it
+      - look_all: {}
       - finish: {}
