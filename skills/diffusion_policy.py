@@ -7,7 +7,8 @@ period, through the backend's Servo motion and its safety envelope), as Chi et a
 their policy. It ends SUCCESS once `idle_chunks` chunks in a row moved the tool less than
 `idle_motion` (the policy has finished and holds still) or at `max_time`, and lets the tree
 judge the result; a refused or failed servo is its FAILURE. Inference time per call is kept
-(`inference_ms`) and shown in the feedback.
+(`inference_ms`, wall; `inference_cpu_ms`, this thread's CPU, the figure that does not
+grow with the machine's load) and shown in the feedback.
 
 Every `look_every` s it perceives the scene from the overhead frame (the channel once, then
 the gasket): the low-dimensional policy's keypoints come from that look, as the
@@ -44,7 +45,9 @@ class DiffusionPolicy(Skill):
         n_action_steps: int | None = Field(None, ge=1, description="actions executed per "
                                            "inference (default: the policy's, 8)")
         rate: float = Field(10.0, gt=0, le=50, description="control rate, Hz (the data's)")
-        speed: float = Field(0.1, gt=0, description="m/s cap on the servo's tool speed")
+        speed: float = Field(0.25, gt=0, description="m/s cap on the servo's tool speed "
+                             "(the demonstrator's MoveTo speed: a lower cap lags the policy "
+                             "behind its own plan)")
         max_time: float = Field(540.0, gt=0, description="s of backend time before it stops")
         idle_chunks: int = Field(3, ge=1, description="chunks without motion that end it")
         idle_motion: float = Field(0.002, ge=0, description="m a chunk must move the tool")
@@ -65,6 +68,7 @@ class DiffusionPolicy(Skill):
         super().__init__(*args, **kwargs)
         self.policy: Any = None
         self.inference_ms: list[float] = []
+        self.inference_cpu_ms: list[float] = []
         self._history: deque[dict[str, np.ndarray]] = deque()
         self._handle: Any = None
         self._next_obs = 0.0
@@ -101,13 +105,19 @@ class DiffusionPolicy(Skill):
         from bt_gasket.learning import observation as obs
 
         backend = self.require_backend()
-        frame = backend.capture("overhead")
-        if now + 1e-9 >= self._next_look:
+        looking = now + 1e-9 >= self._next_look
+        wants_image = getattr(self.policy, "obs", "image") != "lowdim"
+        # a render costs about 13 ms of CPU: the low-dimensional policy renders at look_every
+        frame = backend.capture("overhead") if looking or wants_image else None
+        if looking:
             self._look(frame, now)
             self._next_look += self.params.look_every
-        return {"image": obs.resize(frame.image, self.params.image_size),
-                "state": obs.proprio(backend),
-                "env": obs.environment_state(self._channel, self._gasket)}
+        sample = {"state": obs.proprio(backend),
+                  "env": obs.environment_state(self._channel, self._gasket)}
+        if wants_image:
+            assert frame is not None
+            sample["image"] = obs.resize(frame.image, self.params.image_size)
+        return sample
 
     def _look(self, frame: Any, now: float) -> None:
         """Perceive channel (once) and gasket; a look that fails keeps the last estimates."""
@@ -171,10 +181,12 @@ class DiffusionPolicy(Skill):
     def _infer_and_servo(self, backend: Any) -> Status:
         history = list(self._history)
         history = history[:1] * (int(self.policy.n_obs_steps) - len(history)) + history
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         actions = np.asarray(self.policy.predict(history))
         ms = (time.perf_counter() - t0) * 1000.0
+        cpu = (time.thread_time() - c0) * 1000.0
         self.inference_ms.append(ms)
+        self.inference_cpu_ms.append(cpu)
         first = int(self.policy.n_obs_steps) - 1
         n = self.params.n_action_steps or int(self.policy.n_action_steps)
         chunk = actions[first:first + n]
@@ -191,8 +203,14 @@ class DiffusionPolicy(Skill):
             return self.fail(f"the policy commanded an unsafe target: {exc}",
                              FailureCode.MOTION_FAILED)
         self._chunk_start = backend.tcp_pose().position
-        self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms, "
-                                 f"{len(chunk)} actions")
+        # where the tool is, its jaws and the perceived progress: what a trial's tick log
+        # needs to tell whether the policy picks, places in the mouth and presses
+        share = f"{self.share:.0%}" if self.share is not None else "?"
+        state = history[-1]["state"]
+        self.feedback_message = (f"inference {len(self.inference_ms)}: {ms:.0f} ms "
+                                 f"({cpu:.0f} ms CPU), "
+                                 f"{len(chunk)} actions; tool z {state[2] * 1000:.0f} mm, "
+                                 f"jaws {state[4] * 1000:.0f} mm, {share} filled")
         return Status.RUNNING
 
     def _release_and_fail(self) -> Status:
