@@ -6,20 +6,18 @@ where it lies on the mouth; the closed jaws come from home and press 20 mm befor
 default bend hysteresis, the corner's stretch ends in the groove; an elastic rope springs
 off the mouth between presses (none of it is near the corner afterwards).
 
-The walls carry the opt-in soft section layer (params.SOFT_SECTION): a rope laid seated into
-the stiff default walls takes the whole interference in one step and diverged while settling.
+All at the defaults, the soft section layer on the walls included (with stiff walls a rope
+laid seated takes the whole interference in one step and diverged while settling).
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
 
 from bt_gasket.backends.base import Status
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.params import SOFT_SECTION, TwinParams
+from bt_gasket.backends.mujoco.params import TwinParams
 from bt_gasket.backends.mujoco.walls import groove_centreline
 from bt_gasket.bench.scripted import press_at
 from bt_gasket.evaluation.truth import aligned_mask
@@ -73,11 +71,8 @@ def _laid_across_corner_1() -> tuple[MujocoBackend, float, np.ndarray]:
         u.append(u[-1] + (spacing**2 - dz**2) ** 0.5)
         z.append(height(u[-1]))
     xy = at_distances(line, np.array(u), closed=True)
-    defaults = TwinParams()
-    params = dataclasses.replace(defaults, solver=dataclasses.replace(
-        defaults.solver, wall_solimp=SOFT_SECTION))
     twin = MujocoBackend("trapezoid", channel_pose=POSE, gasket_xy=xy, gasket_z=mouth,
-                         params=params, settle=False, image_size=(64, 48))
+                         settle=False, image_size=(64, 48))
     twin.physics.place(np.column_stack([xy, z]), twin.physics.home_pose,
                        twin.params.gripper.open_width / 2)
     twin.settle()

@@ -109,7 +109,9 @@ def test_press_to_40n_seats_the_gasket_near_the_press_point(on_mouth: dict) -> N
     point = ch.point_at(PRESS_S, POSE)
     dist = np.linalg.norm(v[:, :2] - point, axis=1)
     assert inserted[np.argmin(dist)], "the vertex under the press is not seated"
-    assert dist[inserted].max() <= 0.03, "seated vertices far from the press point"
+    # the 24 mm tips seat their own stretch; the soft section layer lets it draw its
+    # neighbours in after it (34-38 mm from the press point over 7 poses; 17-20 mm stiff)
+    assert dist[inserted].max() <= 0.05, "seated vertices far from the press point"
 
 
 def test_twenty_newton_slide_holds_its_force_within_five_newtons(on_mouth: dict) -> None:

@@ -3,13 +3,11 @@ calibrated 41-vertex rope it replaced, and seated without being jammed."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from bt_gasket.backends.mujoco import MujocoBackend
-from bt_gasket.backends.mujoco.params import SOFT_SECTION, TwinParams, with_overrides
+from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.backends.mujoco.rope import droop, lay_along_groove
 from bt_gasket.evaluation.truth import judge
 from bt_gasket.geometry.channels import CHANNEL_KINDS, Pose2D, channel_def
@@ -45,13 +43,11 @@ def test_the_rope_droops_as_the_41_vertex_rope_did() -> None:
 def test_a_seated_rope_at_rest_is_not_jammed() -> None:
     """A rope seated round the trapezoid whose bends have crept into the groove's shape (the
     plastic rope's rest shape relaxed to it) is held by the soft squeeze of its interference
-    fit, not jammed: the walls push on it with less than its weight times ten. Only with
-    the opt-in soft section layer: with the default stiff walls it is jammed (138 N)."""
+    fit, not jammed: the walls push on it with less than its weight times ten. The default
+    soft section layer takes the interference (4.8 N); stiff walls would jam it (140 N)."""
     ch = channel_def("trapezoid")
     pose = Pose2D(0.0, 0.05, 0.2)
-    base = TwinParams()  # the default rope and hysteresis (20 /m), with the soft section
-    params = dataclasses.replace(base, solver=dataclasses.replace(base.solver,
-                                                                  wall_solimp=SOFT_SECTION))
+    params = TwinParams()  # the default rope, hysteresis (20 /m) and wall contacts
     xy = lay_along_groove(ch, pose, params.rope.vertices, params.rope.length, start_s=0.1)
     twin = MujocoBackend("trapezoid", channel_pose=pose, gasket_xy=xy,
                          gasket_z=ch.floor_z + params.rope.radius + 0.0005, params=params,

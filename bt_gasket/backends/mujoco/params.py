@@ -72,11 +72,15 @@ class FrictionParams:
     tip: float = 0.3  # the hard plastic jaw tips that press the rope into the groove
 
 
-# The braid is compliant across its section, so the 0.15 mm interference of rope.radius is
-# taken by a soft layer that stiffens to 0.999 over 3 mm: a seated rope at rest (bends relaxed)
-# is squeezed with 3.6 N summed instead of 138 N, under its 0.64 N weight times ten, while a
-# rope laid on the mouth still rests 2.3 mm into it and a 40 N press still seats it.
-SOFT_SECTION: tuple[float, float, float, float, float] = (0.85, 0.999, 0.003, 0.5, 2.0)
+# The braid is compliant across its section, so the 0.15 mm interference of rope.radius (and
+# the 0.62 mm chord inset round a sharp island corner) is taken by a soft layer on the walls:
+# impedance 0.88 at first touch, stiffening to 0.999 over 3 mm. A contact's steady squeeze is
+# about m k d^2 x / (1 - d) (MuJoCo's regularised constraint), so 1 - d sets it: a seated rope
+# at rest is pressed on with 4.8 N summed instead of 140 N (stiff, d 0.99), under its 0.64 N
+# weight times ten, while a rope laid on the mouth still rests on it and a 40 N press still
+# seats it. 0.85 (3.6 N) diverged in 1 of 30 stability runs, a press on a trapezoid corner
+# snapping the squeezed rope through (so did 0.85 over 1 mm, and 0.85 with impratio 1).
+SOFT_SECTION: tuple[float, float, float, float, float] = (0.88, 0.999, 0.003, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -95,12 +99,9 @@ class SolverParams:
     solref: tuple[float, float] = (0.008, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
     # The channel walls' and corner pieces' contacts (the channel's priority makes them
-    # govern every pair it is in; the floor keeps `solimp`). Stiff by default, as before;
-    # SOFT_SECTION (above) is the braid's section compliance, which un-jams a seated rope but
-    # is not the default: with it, at 121 vertices, a 20 N slide along the straight mouth
-    # diverged after 1.5 s of sliding (MuJoCo warned that the rod's M+K solve was
-    # ill-conditioned), elastic or plastic; with stiff walls the same slide is clean.
-    wall_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.0005, 0.5, 2.0)
+    # govern every pair it is in; the floor keeps `solimp`, so a press still stops on it):
+    # the soft section layer above. Stiff walls (solimp) jam a seated rope (140 N).
+    wall_solimp: tuple[float, float, float, float, float] = SOFT_SECTION
     impratio: float = 10.0
 
 
