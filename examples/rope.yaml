@@ -7,13 +7,13 @@ twin_params:
     value: 0.065
     fitted_to: 'weighed: 65 g over 67.31 cm (96.57 g/m over the twin''s 67.31 cm)'
   rope.radius:
-    value: 0.0064999
-    fitted_to: 'press-in force 5.08 N (10 cm piece, 12.7 mm groove): interference 0.150 mm over the twin''s
+    value: 0.0065
+    fitted_to: 'press-in force 0.205 N (10 cm piece, 12.7 mm groove): interference 0.150 mm over the twin''s
       6.350 mm half-groove'
-    residual: -0.0009
+    residual: 0.0
     residual_unit: N
   rope.young:
-    value: 849200.0
+    value: 849100.0
     fitted_to: droop 1.12 cm at 10 cm, 5.04 cm at 15 cm, 12.09 cm at 20 cm (rms of the drops; EI 0.00119
       N m^2)
     residual: 0.0017

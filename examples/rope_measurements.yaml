@@ -19,4 +19,4 @@ pin_bend:                  # bent round a pin, held, released on a smooth table
 press_in:                  # a straight piece pressed evenly into a printed groove on the scale
   groove_width_mm: 12.7
   piece_length_cm: 10
-  force_n: 5.08            # the steady reading while it slides in, before it bottoms
+  force_n: 0.205           # the steady reading while it slides in, before it bottoms
