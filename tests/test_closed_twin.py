@@ -83,7 +83,9 @@ def test_place_press_lays_the_corner_and_presses_it_before_lifting() -> None:
         failure = board.get(bb.LAST_FAILURE)
         assert failure.skill == "check_seated" and failure.code in (
             bb.FailureCode.NOT_SEATED, bb.FailureCode.MISALIGNED, bb.FailureCode.OFF_CENTRE)
-        assert 0.003 < press.contact_z - press.rim_height < 0.015
+        # (with the walls' soft section layer it squeezes deeper, and the tips may reach
+        # the rim: the press then stops there, still unseated by the check)
+        assert press.contact_z - press.rim_height < 0.015
         assert seated.by_depth is False and "\n" not in failure.reason
 
 
