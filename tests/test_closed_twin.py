@@ -9,6 +9,7 @@ docs/results.md, not here.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import pytest
 
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.backends.mujoco.params import TwinParams, with_overrides
 from bt_gasket.backends.mujoco.sampling import along_channel
 from bt_gasket.cli import main
 from bt_gasket.executive import run_tree
@@ -27,7 +29,8 @@ from bt_gasket.tree import load_tree_string
 pytestmark = pytest.mark.twin
 POSE = Pose2D(0.0, -0.05, 0.1)  # in view of the camera
 ROPE = 0.55  # m: shorter than the 673 mm perimeter, so perception sees both ends
-# The scene was built and checked on the 41-vertex elastic rope (the default before issue 12).
+# The scene was built and checked on the 41-vertex elastic rope (the default before issue 12)
+# between stiff walls (the default before the fifth stop; laid_scene sets them).
 COARSE = {"rope.vertices": 41, "rope.young": 1.0e6, "rope.yield_curvature": 0.0}
 CORNER1 = 10 * INCH  # m along the perimeter from corner 0: the long side ends there
 
@@ -39,7 +42,14 @@ def laid_scene() -> MujocoBackend:
     xy = along_channel(ch, POSE, 41, ROPE, start_s=start)
     return MujocoBackend("trapezoid", 0, channel_pose=POSE, gasket_xy=xy,
                          gasket_z=ch.height + 0.0014,
-                         overrides={"rope.length": ROPE, **COARSE}, freeze=False)
+                         params=_stiff_walls(with_overrides(TwinParams(),
+                                                            {"rope.length": ROPE, **COARSE})),
+                         freeze=False)
+
+
+def _stiff_walls(params: TwinParams) -> TwinParams:
+    return dataclasses.replace(params, solver=dataclasses.replace(
+        params.solver, wall_solimp=params.solver.solimp))
 
 
 def run(body: str, twin: MujocoBackend, limit: float = 60.0):
@@ -83,9 +93,7 @@ def test_place_press_lays_the_corner_and_presses_it_before_lifting() -> None:
         failure = board.get(bb.LAST_FAILURE)
         assert failure.skill == "check_seated" and failure.code in (
             bb.FailureCode.NOT_SEATED, bb.FailureCode.MISALIGNED, bb.FailureCode.OFF_CENTRE)
-        # (with the walls' soft section layer it squeezes deeper, and the tips may reach
-        # the rim: the press then stops there, still unseated by the check)
-        assert press.contact_z - press.rim_height < 0.015
+        assert 0.003 < press.contact_z - press.rim_height < 0.015
         assert seated.by_depth is False and "\n" not in failure.reason
 
 
