@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bt_gasket.backends.arm import paths
 from bt_gasket.backends.arm.cell import CellModel
 from bt_gasket.backends.arm.kinematics import (
     ArmModel,
@@ -31,7 +32,8 @@ from bt_gasket.errors import SafetyLimitError
 
 JOINT_NAMES = ("base", "shoulder", "elbow", "wrist 1", "wrist 2", "wrist 3")
 LINE_STEP_M = 0.01  # a moveL's line is solved every this far (and at its end)
-JOINT_STEP_RAD = 0.05  # a moveJ's joint line is checked every this far on its widest joint
+JOINT_STEP_RAD = 0.05  # paths are checked every this far on their widest joint (and moveL's 1 cm)
+MAX_SAMPLES = 4000  # a line is never checked at more samples than this
 # the reasons in a word (FailureCode values)
 REACH, JOINT_LIMIT, SINGULARITY, COLLISION = "out_of_reach", "joint_limit", "singularity", \
     "collision"
@@ -107,9 +109,34 @@ class ArmChecks:
 
     def line_joints(self, start: Sequence[float], end: Sequence[float],
                     current: Sequence[float], what: str) -> list[list[float]]:
-        """The checked joints every LINE_STEP_M along moveL's line (current first)."""
+        """The checked joints along moveL's line (current first), sampled every LINE_STEP_M
+        and, where the joints turn faster than that, every JOINT_STEP_RAD on the widest joint.
+
+        The samples are checked all at once (paths.py); only a path that pass does not clear
+        is walked sample by sample, which raises the reason at the first failing sample."""
         a, b = pose_matrix(start), pose_matrix(end)
         n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
+        flange = rigid_inverse(pose_matrix(self.tcp))
+        qs = self._branch_path(a, b, n, flange, current, math.inf)
+        if qs is not None:  # sample as densely as the widest joint turns, then check it all
+            widest = float(np.max(np.abs(np.diff(np.vstack([current, qs]), axis=0))))
+            if widest > JOINT_STEP_RAD:
+                n = min(math.ceil(n * widest / JOINT_STEP_RAD), MAX_SAMPLES)
+                qs = self._branch_path(a, b, n, flange, current, paths.MAX_STEP_RAD)
+            if qs is not None and paths.joints_clear(self.cell, qs, self.joint_limits,
+                                                     self.min_manipulability):
+                return [list(current), *qs.tolist()]
+        return self._walk_line(a, b, n, current, what)
+
+    def _branch_path(self, a: np.ndarray, b: np.ndarray, n: int, flange: np.ndarray,
+                     current: Sequence[float], max_step: float) -> np.ndarray | None:
+        targets = paths.line_targets(a, b, n) @ flange
+        sols = paths.inverse_branches(self.arm, targets, float(current[5]))
+        return paths.follow_branch(sols, current, max_step)
+
+    def _walk_line(self, a: np.ndarray, b: np.ndarray, n: int, current: Sequence[float],
+                   what: str) -> list[list[float]]:
+        """The per-sample check of the same n samples: each solved nearest the last, checked."""
         out = [list(current)]
         for k in range(1, n + 1):
             out.append(self.solve(matrix_pose(interpolate_pose(a, b, k / n)), out[-1],
@@ -121,6 +148,10 @@ class ArmChecks:
         (reach is not in question, and a singularity only troubles Cartesian motion)."""
         spread = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
         n = max(1, math.ceil(spread / JOINT_STEP_RAD))
+        u = np.arange(1, n + 1)[:, None] / n
+        qs = np.asarray(q0, dtype=float) + u * (np.asarray(q1, dtype=float) - np.asarray(q0))
+        if paths.joints_clear(self.cell, qs, self.joint_limits, None):
+            return
         for k in range(1, n + 1):
             q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
             self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)

@@ -51,7 +51,7 @@ from bt_gasket.backends.arm.kinematics import (
     pose_matrix,
     rigid_inverse,
 )
-from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 from bt_gasket.geometry.frames import wrap_angle
@@ -148,6 +148,9 @@ class TwinArm:
         self._flange: int | None = None
         self._solved_at = -math.inf
         self._solved_pose: tuple[float, float, float, float] | None = None
+        # the last accepted motion's checked path: world TCP points (n,3) and their joints
+        self._path: tuple[np.ndarray, np.ndarray] | None = None
+        self._pieces: list[tuple[np.ndarray, np.ndarray]] = []
 
     # --- the scene ---------------------------------------------------------------------------
 
@@ -192,9 +195,11 @@ class TwinArm:
     def follow(self, physics: TwinPhysics, render: bool = False) -> None:
         """Joints from the hand's pose, on the branch nearest the last; the bodies posed.
 
-        The arm only shows in renders, so between them it is solved every FOLLOW_PERIOD of
-        simulated time (often enough to stay on its branch: the hand moves at most 5 cm
-        meanwhile), and never for a hand that has not moved; a render solves it at once."""
+        The arm only shows in renders (and the live view, whose backend calls this every
+        control period: then it is solved every FOLLOW_PERIOD of simulated time), and a
+        render solves it at once, never for a hand that has not moved. The branch comes from
+        the joints the motion's check solved for the point of its path nearest the hand, so
+        no solve between renders is needed to stay on it."""
         now = physics.time
         if not render and now - self._solved_at < FOLLOW_PERIOD:
             return
@@ -206,8 +211,17 @@ class TwinArm:
         self._solved_pose = pose
         # a pose the arm cannot take (refused motions never lead there) keeps the last joints
         with contextlib.suppress(KinematicsError):
-            self.q = self.solve(Pose(*pose), self.q)
+            self.q = self.solve(Pose(*pose), self._reference(p))
         self.pose_bodies(physics.data)
+
+    def _reference(self, tcp: np.ndarray) -> list[float]:
+        """The joints to pick the branch by: those of the checked path's sample nearest the
+        hand (the hand moves along the path the check solved), else the last joints."""
+        if self._path is None:
+            return self.q
+        points, qs = self._path
+        k = int(np.argmin(np.linalg.norm(points - np.asarray(tcp)[None, :3], axis=1)))
+        return list(qs[k])
 
     # --- kinematics in the world frame -------------------------------------------------------
 
@@ -243,11 +257,16 @@ class TwinArm:
     def plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
         """The motion as the twin should run it; SafetyLimitError (with a FailureCode) when the
         arm cannot take its path. A MoveTo or Home comes back slowed to the UR's time."""
+        self._pieces = []
         try:
-            return self._plan(motion, physics)
+            planned = self._plan(motion, physics)
         except SafetyLimitError:
             self.refusals += 1
             raise
+        if self._pieces:  # the path the hand now takes, for the branch of later solves
+            self._path = (np.vstack([p for p, _ in self._pieces]),
+                          np.vstack([q for _, q in self._pieces]))
+        return planned
 
     def _plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
         self.follow(physics, render=True)  # the joints the path starts from, solved now
@@ -286,12 +305,22 @@ class TwinArm:
                 nxt = Pose(float(x), float(y), here.z, at.yaw)
                 q = self._line(at, nxt, f"Slide path point {i}", q)[-1]
                 at = nxt
+        elif isinstance(motion, Servo):  # the hand heads for each target in turn, straight
+            q = list(self.q)
+            at = here
+            for i, target in enumerate(motion.poses):
+                q = self._line(at, target, f"Servo target {i}", q)[-1]
+                at = target
         return motion
 
     def _line(self, a: Pose, b: Pose, what: str, q: Sequence[float] | None = None
               ) -> list[list[float]]:
-        return self.checks.line_joints(self.base_pose(a), self.base_pose(b),
-                                       list(self.q if q is None else q), what)
+        qs = self.checks.line_joints(self.base_pose(a), self.base_pose(b),
+                                     list(self.q if q is None else q), what)
+        u = np.linspace(0.0, 1.0, len(qs))[:, None]
+        points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
+        self._pieces.append((points, np.asarray(qs)))
+        return qs
 
     def _line_time(self, qs: list[list[float]], dist: float, speed: float) -> float:
         """moveL's time along the solved line: the tool's trapezoid at speed and the moveL

@@ -216,7 +216,7 @@ class MujocoBackend:
         return self.physics.tcp_force()
 
     def _follow_arm(self) -> None:
-        if self.arm is not None:
+        if self.arm is not None and self._viewer is not None:  # renders pose it themselves
             self.arm.follow(self.physics)
 
     def _pose_arm(self) -> None:
