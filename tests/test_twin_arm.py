@@ -290,3 +290,25 @@ def test_a_hand_yaw_that_winds_on_does_not_wind_the_wrist_past_its_limit(
     assert abs(twin.arm.q[5]) < math.pi  # far from its +-2 pi limit after 8 rad of yaw
     status, _ = run_motion(twin, Home(speed=0.25))
     assert status == Status.SUCCESS and twin.arm.refusals == refused
+
+
+def test_trials_run_with_the_arm_and_their_records_say_which(tmp_path: Path) -> None:
+    """`bt-gasket trials --arm ur5`: the trial runs with the arm (its Home and looks checked,
+    none refused); the record names the arm and its refusals, and the settings fingerprint
+    differs from the floating hand's, so a resumed batch never mixes the two."""
+    from bt_gasket.cli import main
+
+    records = {}
+    for arm in ("none", "ur5"):
+        out = tmp_path / arm
+        argv = ["trials", str(TREES / "common.yaml"), "--channel", "straight", "-n", "1",
+                "--seed", "2", "--time-limit", "20", "--jobs", "1", "--no-images", "--quiet",
+                "--out", str(out), "--arm", arm]
+        assert main(argv) == 0
+        (records[arm],) = [json.loads(line)
+                           for line in (out / "trials.jsonl").read_text().splitlines()]
+    hand, arm = records["none"], records["ur5"]
+    assert hand["arm"] == "none" and "arm_refusals" not in hand
+    assert arm["arm"] == "ur5" and arm["arm_refusals"] == 0
+    assert arm["status"] == hand["status"] == "SUCCESS", (arm["reason"], hand["reason"])
+    assert arm["fingerprint"] != hand["fingerprint"]

@@ -7,6 +7,7 @@ import argparse
 from bt_gasket.geometry.channels import CHANNEL_KINDS
 
 CHANNEL_CHOICES = CHANNEL_KINDS  # what `all` means: the paper's three
+ARM_CHOICES = ("none", "ur5", "ur5e")  # backends/mujoco/arm.py's (kept light: no numpy here)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,6 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                       "idealised weld")
     twin.add_argument("--no-freeze", action="store_true",
                       help="step physics even when nothing can touch the rope (slower)")
+    twin.add_argument("--arm", choices=ARM_CHOICES, default="none",
+                      help="the UR arm carrying the gripper, every motion checked and timed "
+                      "as the robot's (default: none, the floating hand; records say which)")
     p.set_defaults(func=main)
 
 
@@ -92,6 +96,8 @@ def main(args: argparse.Namespace) -> int:
     backend_options = {"twin_param": flags, "grasp": args.grasp, "no_freeze": args.no_freeze}
     if args.pose == "fixed":  # only then, so earlier batches' fingerprints still match
         backend_options["pose"] = "fixed"
+    if args.arm != "none":  # likewise
+        backend_options["arm"] = args.arm
     executor = create_executor(args.executor, args.jobs, args.address, preload=WORKER_PRELOAD)
     tasks = make_tasks(args.trees, channels, range(args.seed, args.seed + args.n),
                        time_limit=args.time_limit, period=args.period,

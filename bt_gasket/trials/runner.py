@@ -77,6 +77,7 @@ def base_record(task: TrialTask) -> dict[str, Any]:
         "status": "CRASH", "reason": "not started", "host": socket.gethostname(),
         "code_version": task.code_version,
         "twin_param": list(task.backend_options.get("twin_param", [])),
+        "arm": str(task.backend_options.get("arm", "none")),
     }
 
 
@@ -140,6 +141,8 @@ def _measure_into(record: dict[str, Any], backend: Any) -> None:
         value = summary.get(name)
         if isinstance(value, int | float) and math.isfinite(value) and 0.0 <= value <= 1.0:
             record[name] = float(value)
+    if getattr(backend, "arm", None) is not None:  # the twin's UR arm: its refused motions
+        record["arm_refusals"] = int(backend.arm.refusals)
     record["alignment_bin"] = bin_label(record.get("alignment"))
     record["insertion_bin"] = bin_label(record.get("insertion"))
     if not record.get("backend_time"):
