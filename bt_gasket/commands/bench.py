@@ -23,6 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--channel", action="append", metavar="NAME|FILE", default=[],
                    help="the channels the perception and trials suites use (repeatable; "
                    "default: the built-in three)")
+    p.add_argument("--twin-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a twin parameter for every run of the arm suite (repeatable)")
     p.set_defaults(func=main)
 
 
