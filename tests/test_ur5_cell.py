@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 from bt_gasket.backends.arm.cell import Box
-from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.backends.ur5.backend import SimulatedClock, UR5Backend
 from bt_gasket.backends.ur5.config import RobotConfig, load_robot_config
 from bt_gasket.backends.ur5.dryrun import DryRunRobot
@@ -132,6 +132,58 @@ def test_a_target_past_a_limit_is_refused_and_nothing_is_sent(
         backend.start(motion)
     assert spy.sent() == []
     assert backend.summary()["refused"] == 1
+
+
+# --- the policy's servo stream goes through the same joint-space envelope ----------------
+
+def stream(*targets: tuple[float, float, float, float]) -> Servo:
+    """A policy-like Servo: two good targets near the middle of the table, then `targets`."""
+    return Servo((Pose(0.0, 0.0, 0.12, 0.0), Pose(0.03, 0.01, 0.10, 0.1),
+                  *(Pose(*t) for t in targets)), period=0.5, speed=0.1)
+
+
+@pytest.mark.parametrize(("cfg", "motion", "reason"), [
+    # reach: the last target straight over the base (inside the box, no tool-down solution)
+    (config(), stream((0.0, -0.42, 0.25, 0.0)), "Servo target 2 .*base axis"),
+    # a joint limit: wrist 3 may not turn far enough for the last target's yaw
+    (config(limits={"joint_limits": [[-6.28, 6.28]] * 5 + [[-1.2, 1.2]]}),
+     stream((0.05, 0.0, 0.1, 1.5)), "Servo target 2 .*wrist 3 joint"),
+    # a singularity: the wrist centre 1.6 cm off the shoulder's (manipulability 0.0086)
+    (config(limits={"min_manipulability": 0.01}), stream((0.125, -0.42, 0.25, 0.0)),
+     "Servo target 2 .*near a singularity"),
+    # collision: a fixture on the table that the last target runs the gripper into
+    (config(cell={"obstacles": [{"center": (0.15, 0.05, 0.06), "size": (0.08, 0.08, 0.1)}]}),
+     stream((0.15, 0.05, 0.06, 0.0)), "Servo target 2 .*obstacle 1"),
+])
+def test_a_servo_stream_past_a_limit_is_refused_and_nothing_is_sent(
+        cfg: RobotConfig, motion: Servo, reason: str) -> None:
+    backend, spy = spied(cfg)
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.12, 0.0), 0.2))
+    spy.calls.clear()
+    with pytest.raises(SafetyLimitError, match=reason):
+        backend.start(motion)
+    assert spy.sent() == []
+    assert backend.summary()["refused"] == 1
+
+
+def test_a_good_servo_stream_runs_and_every_servo_l_is_solved_by_the_guard() -> None:
+    backend, spy = spied(config())
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.12, 0.0), 0.2))
+    guard = backend._require_link().guard
+    solved: list[list[float]] = []
+    check = guard.joint_space.solve
+
+    def counting(pose: Any, current: Any, what: str) -> list[float]:
+        solved.append(list(pose))
+        return check(pose, current, what)
+
+    guard.joint_space.solve = counting  # type: ignore[method-assign]
+    spy.calls.clear()
+    run(backend, stream((0.06, 0.02, 0.08, 0.2)))
+    sent = spy.sent()
+    assert sent.count("servoL") > 10 and set(sent) == {"servoL"}
+    assert len(solved) >= 5  # re-solved every SERVO_RESOLVE_M of the 6 cm stream
+    assert backend.tcp_pose().position == pytest.approx([0.06, 0.02, 0.08], abs=2e-3)
 
 
 def test_home_from_the_table_lifts_straight_up_first() -> None:

@@ -282,7 +282,7 @@ class UR5Backend:
                 self._target(f"Slide path point {i}", x, y, here.z)
             return SlideForce(ctx, list(motion.path), motion.down_force_n, motion.speed)
         if isinstance(motion, Servo):
-            self.safety.servo(motion, self.tool)
+            self.safety.servo(motion, self.tool, state)
             for i, p in enumerate(motion.poses):
                 self._target(f"Servo target {i}", p.x, p.y, p.z)
             targets = [self.frames.to_base(Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw)))

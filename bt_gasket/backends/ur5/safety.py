@@ -130,9 +130,21 @@ class SafetyEnvelope:
                 q = self.joint_space.line(pose, nxt, q, f"Slide path point {i}")
                 pose = nxt
 
-    def servo(self, motion: Servo, tool: ToolSpec) -> None:
-        """Every target in the box, the speed and force under robot.yaml's caps."""
+    def servo(self, motion: Servo, tool: ToolSpec, here: Here = None) -> None:
+        """Every target in the box and the UR5's reach, the speed and force under robot.yaml's
+        caps; given `here`, the joints along the stream: the tool heads for each target in
+        turn in a straight line (ServoStream caps each step), so the lines from here through
+        every target get the same joint-space check as a moveL's."""
         check_servo(tool, self.box, motion)
+        for i, p in enumerate(motion.poses):
+            self.check_point(p.x, p.y, p.z, f"Servo target {i}")
+        if here is None:
+            return
+        pose, q = here
+        for i, p in enumerate(motion.poses):
+            nxt = self.frames.to_base(Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw)))
+            q = self.joint_space.line(pose, nxt, q, f"Servo target {i}")
+            pose = nxt
 
     def grasp(self, motion: Grasp) -> None:
         _cap("Grasp force", motion.force_n, self.limits.max_force_n, "limits.max_force_n", "N")
