@@ -19,6 +19,7 @@ from bt_gasket.backends.preview import preview
 from bt_gasket.backends.shadow import TwinShadowBackend
 from bt_gasket.backends.ur5.backend import UR5Backend
 from bt_gasket.backends.ur5.config import RobotConfig
+from bt_gasket.backends.ur5.envelope import JointSpace
 from bt_gasket.backends.ur5.frames import CellFrames
 from bt_gasket.backends.ur5.stream import (
     CommandStream,
@@ -75,6 +76,31 @@ def test_dry_run_of_binary_plus_streams_every_command_inside_the_box(
                 assert config.box.contains(p.x, p.y, p.z), (r, p)
                 sent += 1
     assert sent > 500  # presses servo only their last 9 mm (issue 16), ~1000 in all
+    # joint by joint: the stream replayed from home_joints through the shared joint-space
+    # check, every moveJ along its joint line and every moveL and servoL target along the line
+    # from the one before (reach, robot.yaml's joint limits, manipulability, collision with
+    # the cell, at every sample), on the IK branch the arm is on
+    joint_space = JointSpace(config)
+    q = list(config.home_joints)
+    pose = joint_space.tcp_pose(q)
+    lines = turns = 0
+    for r in records:
+        if r["kind"] != "rtde":
+            continue
+        if r["cmd"] == "moveJ":
+            joint_space.joint_line(q, r["args"][0], "moveJ")
+            q, pose = list(r["args"][0]), joint_space.tcp_pose(r["args"][0])
+            turns += 1
+        elif r["cmd"] in ("moveL", "servoL"):
+            rows = r["args"][0] if isinstance(r["args"][0][0], list) else [r["args"][0]]
+            for row in rows:
+                q = joint_space.line(pose, row[:6], q, f"{r['cmd']} at t = {r['t']}")
+                pose = list(row[:6])
+                lines += 1
+        for i, (a, (lo, hi)) in enumerate(zip(q, config.limits.joint_ranges, strict=True)):
+            assert lo <= a <= hi, (i, a, r)
+    assert lines == sent and turns >= 2  # Home at the start and at the end
+    assert q == pytest.approx(list(config.home_joints), abs=1e-6)  # the run ends at home
     commands = {r["cmd"] for r in records if r["kind"] == "rtde"}
     assert {"moveL", "moveJ", "servoL", "zeroFtSensor", "forceMode", "forceModeStop",
             "stopScript"} <= commands

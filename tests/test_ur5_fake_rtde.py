@@ -144,3 +144,32 @@ def test_tool_output_gripper_goes_through_the_real_io_interface(
     wait_for(lambda: bool(sent()), "the tool output packet")
     assert sent()[-1]["tool_digital_output_mask"] == 0b10
     assert sent()[-1]["tool_digital_output"] == 0b10
+
+
+def test_a_servo_stream_is_checked_in_joint_space_before_any_servo_l(
+        server: FakeRtdeServer, cell: tuple[UR5Backend, mock.Mock]) -> None:
+    """The policy's Servo through the real receive interface: the actual pose and joints the
+    fake sends are where the joint-space check starts; a stream whose last target would turn
+    wrist 3 past its limit sends nothing, a good one is streamed."""
+    from bt_gasket.backends.base import Servo
+    from bt_gasket.errors import SafetyLimitError
+
+    backend, control = cell
+    start = Pose(0.0, 0.0, 0.12, 0.0)
+    js = backend.safety.joint_space
+    q = js.solve(backend.frames.to_base(start), backend.config.home_joints, "start")
+    server.set(actual_TCP_pose=backend.frames.to_base(start), actual_q=q)
+    wait_for(lambda: abs(backend.tcp_pose().z - 0.12) < 1e-9, "the start pose")
+    limits = list(js.joint_limits)
+    js.joint_limits[5] = (q[5] - 1.0, q[5] + 1.0)  # a cell whose wrist 3 may turn +-1 rad
+    try:
+        bad = Servo((Pose(0.01, 0.0, 0.12, 0.3), Pose(0.02, 0.0, 0.12, 1.4)), period=0.2)
+        with pytest.raises(SafetyLimitError, match=r"Servo target 1 .*wrist 3 joint"):
+            backend.start(bad)
+        control.servoL.assert_not_called()
+        good = Servo((Pose(0.01, 0.0, 0.12, 0.3), Pose(0.02, 0.0, 0.12, 0.6)), period=0.2)
+        backend.start(good)
+        backend.advance(0.02)
+        assert control.servoL.call_count >= 1
+    finally:
+        js.joint_limits[:] = limits
