@@ -162,6 +162,8 @@ def test_a_turn_of_the_wrist_is_timed_at_the_joint_speed_limit(twin: MujocoBacke
     (Pose(0.0, -0.42, 0.30, 0.0), "out_of_reach", "out of reach"),
     (Pose(0.0, -0.40, 0.02, 0.0), "collision", "would come within"),
     (Pose(0.45, -0.30, 0.30, 0.0), "joint_limit", "past its limit"),
+    # the wrist centre 0.4 mm off the shoulder's axis: manipulability 0.0013 < 0.002
+    (Pose(0.1095, -0.42, 0.25, 0.0), "singularity", "near a singularity"),
 ])
 def test_a_target_the_arm_cannot_take_is_refused_before_any_motion(
         twin: MujocoBackend, target: Pose, code: str, words: str) -> None:

@@ -113,9 +113,9 @@ def test_box_distance_is_signed() -> None:
     # a joint limit: wrist 3 may not turn far enough for this yaw
     (config(limits={"joint_limits": [[-6.28, 6.28]] * 5 + [[-1.2, 1.2]]}),
      MoveTo(Pose(0.1, 0.0, 0.1, 1.5), 0.2), "wrist 3 joint"),
-    # a singularity: demanding a well-conditioned arm refuses the stretched far side
-    (config(limits={"min_manipulability": 0.06}), MoveTo(Pose(0.0, 0.3, 0.02, 0.0), 0.2),
-     "near a singularity"),
+    # a singularity: the wrist centre 0.4 mm off the shoulder's axis (manipulability 0.0013,
+    # under the default 0.002)
+    (config(), MoveTo(Pose(0.1095, -0.42, 0.25, 0.0), 0.2), "near a singularity"),
     # collision: a fixture box in the forearm's way
     (config(cell={"obstacles": [{"center": (0.0, -0.2, 0.35), "size": (0.6, 0.1, 0.1)}]}),
      MoveTo(Pose(0.0, 0.1, 0.05, 0.0), 0.2), "obstacle 1"),
@@ -245,3 +245,46 @@ def test_check_cell_refuses_trials_that_could_draw_under_a_fixture(
     assert "refused:" in err and "obstacle 1" in err
     assert main(["check-cell", str(path), "--grid", "0"]) == 2
     assert "--grid" in capsys.readouterr().err
+
+
+def test_the_one_pass_path_check_refuses_every_path_the_per_sample_check_refuses() -> None:
+    """Random moveL lines over the table and beyond its edges, at random yaws: whatever the
+    per-sample walk (IK nearest the last joints, then limits, singularity and collision at
+    every sample) refuses, the one-pass check refuses too; where both pass they end at the
+    same joints."""
+    import numpy as np
+
+    from bt_gasket.backends.arm.kinematics import pose_matrix
+    from bt_gasket.backends.ur5.envelope import JointSpace
+
+    cfg = config(cell={"obstacles": [{"center": (0.1, 0.0, 0.1), "size": (0.1, 0.1, 0.2)}]})
+    js = JointSpace(cfg)
+    w = cfg.world_in_base
+    frames = CellFrames(w.x, w.y, w.z, w.yaw, cfg.yaw_offset, cfg.neutral_yaw)
+    rng = np.random.default_rng(7)
+    outcomes = {"passed": 0, "refused": 0}
+    for _ in range(60):
+        a, b = (Pose(*rng.uniform([-0.45, -0.5, 0.0], [0.45, 0.45, 0.35]),
+                     float(rng.uniform(-1.5, 1.5))) for _ in range(2))
+        start, end = frames.to_base(a), frames.to_base(b)
+        try:
+            q0 = js.solve_any(start, "start")
+        except SafetyLimitError:
+            continue
+        n = max(1, math.ceil(math.dist(start[:3], end[:3]) / 0.01))
+        try:
+            walked: list[float] | str = js._walk_line(pose_matrix(start), pose_matrix(end), n,
+                                                       q0, "line")[-1]
+        except SafetyLimitError as exc:
+            walked = str(exc)
+        try:
+            fast: list[float] | str = js.line(start, end, q0, "line")
+        except SafetyLimitError as exc:
+            fast = str(exc)
+        if isinstance(walked, str):
+            assert isinstance(fast, str), (a, b, walked)
+            outcomes["refused"] += 1
+        elif not isinstance(fast, str):  # (the one pass samples more densely where joints
+            assert fast == pytest.approx(walked, abs=1e-6)  # turn fast: it may refuse more)
+            outcomes["passed"] += 1
+    assert outcomes["passed"] >= 10 and outcomes["refused"] >= 10, outcomes
