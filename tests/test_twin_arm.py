@@ -200,6 +200,21 @@ def test_home_is_checked_and_timed_as_the_robot_s_move_j(twin: MujocoBackend) ->
     assert took >= 0.04 / 0.25 + straight
 
 
+def test_home_past_the_base_axis_is_the_robot_s_move_j_not_a_line(twin: MujocoBackend) -> None:
+    """From the far side of the base, the straight line to home passes over the base axis
+    (no tool-down solution there); the robot's Home is a moveJ, which never meets it, and
+    so is the twin's check: Home passes and ends on the home joints."""
+    assert twin.arm is not None
+    for pose in (Pose(-0.2, -0.1, 0.15, 0.0), Pose(-0.25, -0.42, 0.10, 0.0)):
+        status, _ = run_motion(twin, MoveTo(pose, speed=0.3))
+        assert status == Status.SUCCESS
+    refused = twin.arm.refusals
+    status, _ = run_motion(twin, Home(speed=0.25))
+    assert status == Status.SUCCESS and twin.arm.refusals == refused
+    twin.capture("overhead")
+    assert twin.arm.q == pytest.approx(twin.arm.home_q, abs=1e-3)
+
+
 class ReachFor(MotionSkill):
     """Move to one fixed point (a test skill)."""
 

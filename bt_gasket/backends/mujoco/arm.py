@@ -288,11 +288,16 @@ class TwinArm:
                 q0 = qs[-1]
             else:
                 q0 = list(self.q)
-            qs = self._line(start, home, "Home", q0)
+            # then the robot's moveJ to the home joints, checked along its joint line as the
+            # robot's envelope checks it (a straight line there may pass the base axis,
+            # which moveJ never meets); the twin's hand goes straight, at lift height or above
+            q1 = list(self.home_q)
+            self.checks.joint_line(q0, q1, "Home (home joints)")
+            self._joint_piece(q0, q1)
             dist = math.dist(start.position, home.position)
-            dq = max(abs(a - b) for a, b in zip(q0, qs[-1], strict=True))
+            dq = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
             joint_speed = home_joint_speed(motion.speed, dist, dq, DEFAULT_MAX_JOINT_SPEED)
-            duration = lift_time + joint_motion_time(self.model, q0, qs[-1], joint_speed,
+            duration = lift_time + joint_motion_time(self.model, q0, q1, joint_speed,
                                                      DEFAULT_JOINT_ACCELERATION)
             return _at_speed(motion, lift_dist + dist, duration)
         if isinstance(motion, PressUntil):
@@ -321,6 +326,15 @@ class TwinArm:
         points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
         self._pieces.append((points, np.asarray(qs)))
         return qs
+
+    def _joint_piece(self, q0: Sequence[float], q1: Sequence[float]) -> None:
+        """A moveJ's joint line as a path piece: its samples and their world TCP points."""
+        n = max(1, math.ceil(max(abs(a - b) for a, b in zip(q0, q1, strict=True)) / 0.05))
+        qs = np.asarray(q0) + np.linspace(0.0, 1.0, n + 1)[:, None] * (np.asarray(q1)
+                                                                        - np.asarray(q0))
+        tcp = pose_matrix(self.tcp)
+        points = np.array([(self.base @ frames(self.model, q)[-1] @ tcp)[:3, 3] for q in qs])
+        self._pieces.append((points, qs))
 
     def _line_time(self, qs: list[list[float]], dist: float, speed: float) -> float:
         """moveL's time along the solved line: the tool's trapezoid at speed and the moveL
