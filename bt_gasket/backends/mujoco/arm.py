@@ -3,13 +3,15 @@
 The hand stays the driven body (welded to its mocap target, as without the arm), so the
 physics is unchanged: the arm is a kinematic puppet. Each link is a capsule of the cell's
 collision model (backends/arm/cell.py, from the same DH table), drawn as a mocap body with
-no contacts; after each control period (and before each render) the joints are solved from
-the hand's pose by the analytic IK, taking the solution nearest the last joints (the branch
-the arm is on). Before a motion starts, `plan` solves its path for joints with the robot's
-own check (backends/arm/checks.py: reach, joint limits, singularity, collision with the
-table, base mount, channel and camera mount, self-collision) and refuses it with the reason
-and its FailureCode, so nothing moves; a MoveTo or Home it passes is slowed to the time the
-UR would take (joint speeds and accelerations), so robot time in the twin is the robot's.
+no contacts; before each render (and in the live view every FOLLOW_PERIOD) the joints are
+solved from the hand's pose by the analytic IK, taking the solution nearest the joints the
+last motion's check solved for the point of its path nearest the hand (the branch the arm is
+on). Before a motion starts, `plan` solves its path for joints with the robot's own check
+(backends/arm/checks.py: reach, joint limits, singularity, collision with the table, base
+mount, channel and camera mount, self-collision; Home as the robot's moveJ to the home
+joints) and refuses it with the reason and its FailureCode, so nothing moves; a MoveTo or
+Home it passes is slowed to the time the UR would take (joint speeds and accelerations), so
+robot time in the twin is the robot's.
 The mount and the cell are robot.yaml's defaults (arm/cell.py, DEFAULT_*).
 """
 
