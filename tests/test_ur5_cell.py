@@ -274,7 +274,7 @@ def test_the_one_pass_path_check_refuses_every_path_the_per_sample_check_refuses
         n = max(1, math.ceil(math.dist(start[:3], end[:3]) / 0.01))
         try:
             walked: list[float] | str = js._walk_line(pose_matrix(start), pose_matrix(end), n,
-                                                       q0, "line")[-1]
+                                                       [q0], "line")[-1]
         except SafetyLimitError as exc:
             walked = str(exc)
         try:

@@ -112,33 +112,35 @@ class ArmChecks:
         """The checked joints along moveL's line (current first), sampled every LINE_STEP_M
         and, where the joints turn faster than that, every JOINT_STEP_RAD on the widest joint.
 
-        The samples are checked all at once (paths.py); only a path that pass does not clear
-        is walked sample by sample, which raises the reason at the first failing sample."""
+        The samples are checked all at once (paths.py); from the first sample that pass does
+        not clear, the line is walked sample by sample, which raises the reason there."""
         a, b = pose_matrix(start), pose_matrix(end)
         n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
         flange = rigid_inverse(pose_matrix(self.tcp))
-        qs = self._branch_path(a, b, n, flange, current, math.inf)
-        if qs is not None:  # sample as densely as the widest joint turns, then check it all
+        qs, good = self._branch_path(a, b, n, flange, current, math.inf)
+        if good == n:  # sample as densely as the widest joint turns
             widest = float(np.max(np.abs(np.diff(np.vstack([current, qs]), axis=0))))
             if widest > JOINT_STEP_RAD:
                 n = min(math.ceil(n * widest / JOINT_STEP_RAD), MAX_SAMPLES)
-                qs = self._branch_path(a, b, n, flange, current, paths.MAX_STEP_RAD)
-            if qs is not None and paths.joints_clear(self.cell, qs, self.joint_limits,
-                                                     self.min_manipulability):
-                return [list(current), *qs.tolist()]
-        return self._walk_line(a, b, n, current, what)
+                qs, good = self._branch_path(a, b, n, flange, current, paths.MAX_STEP_RAD)
+        unclear = paths.first_unclear(self.cell, qs, self.joint_limits, self.min_manipulability)
+        if good == n and unclear is None:
+            return [list(current), *qs.tolist()]
+        known = good if unclear is None else unclear  # samples 1..known are clear
+        return self._walk_line(a, b, n, [list(current), *qs[:known].tolist()], what)
 
     def _branch_path(self, a: np.ndarray, b: np.ndarray, n: int, flange: np.ndarray,
-                     current: Sequence[float], max_step: float) -> np.ndarray | None:
+                     current: Sequence[float], max_step: float) -> tuple[np.ndarray, int]:
         targets = paths.line_targets(a, b, n) @ flange
         sols = paths.inverse_branches(self.arm, targets, float(current[5]))
         return paths.follow_branch(sols, current, max_step)
 
-    def _walk_line(self, a: np.ndarray, b: np.ndarray, n: int, current: Sequence[float],
+    def _walk_line(self, a: np.ndarray, b: np.ndarray, n: int, done: list[list[float]],
                    what: str) -> list[list[float]]:
-        """The per-sample check of the same n samples: each solved nearest the last, checked."""
-        out = [list(current)]
-        for k in range(1, n + 1):
+        """The per-sample check of the n samples after those in `done` (current first, then
+        the samples already checked): each solved nearest the last, then checked."""
+        out = [list(q) for q in done]
+        for k in range(len(out), n + 1):
             out.append(self.solve(matrix_pose(interpolate_pose(a, b, k / n)), out[-1],
                                   what if k == n else f"{what} (on the way, {k}/{n} of the line)"))
         return out
@@ -150,9 +152,10 @@ class ArmChecks:
         n = max(1, math.ceil(spread / JOINT_STEP_RAD))
         u = np.arange(1, n + 1)[:, None] / n
         qs = np.asarray(q0, dtype=float) + u * (np.asarray(q1, dtype=float) - np.asarray(q0))
-        if paths.joints_clear(self.cell, qs, self.joint_limits, None):
+        first = paths.first_unclear(self.cell, qs, self.joint_limits, None)
+        if first is None:
             return
-        for k in range(1, n + 1):
+        for k in range(first + 1, n + 1):  # the first unclear sample raises its reason
             q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
             self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)
 

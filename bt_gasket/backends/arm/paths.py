@@ -3,10 +3,11 @@
 The per-sample check (checks.py: one IK, one Jacobian, one collision query at a time) costs
 about 1.5 ms a sample, 80 ms for a 47 cm MoveTo; done here for all samples of a line at once
 it costs a few ms. The arm stays on the IK branch (shoulder, wrist, elbow signs) it starts
-on, as the robot's moveL does; a sample where another branch would lie nearer the previous
-joints than its own, a jump of more than `MAX_STEP_RAD`, or any failed check hands the path
-back to the per-sample check, which words the reason (or, off a branch change, passes it).
-So this pass only ever answers "clear", never a refusal of its own.
+on, as the robot's moveL does; from the first sample where another branch would lie nearer
+the previous joints than its own, the branch jumps more than `MAX_STEP_RAD`, or a check
+fails, the per-sample check takes the path over (the samples before it are the ones it
+would have solved), and words the reason (or, off a branch change, passes it). So this pass
+never refuses a path on its own terms.
 """
 
 from __future__ import annotations
@@ -133,11 +134,11 @@ def line_targets(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
 
 
 def follow_branch(sols: np.ndarray, current: Sequence[float], max_step: float = MAX_STEP_RAD
-                  ) -> np.ndarray | None:
+                  ) -> tuple[np.ndarray, int]:
     """The joints along the samples on the branch nearest `current` at the first sample (each
-    joint shifted by whole turns toward the previous sample, as kinematics.nearest does), or
-    None where that branch fails, jumps more than max_step or is not the nearest at some
-    sample."""
+    joint shifted by whole turns toward the previous sample, as kinematics.nearest does), and
+    how many samples that holds for: it stops at the first where the branch has no solution,
+    jumps more than max_step or is not the nearest."""
     n = sols.shape[1]
     prev = np.asarray(current, dtype=float)
     path = np.empty((n, 6))
@@ -150,25 +151,26 @@ def follow_branch(sols: np.ndarray, current: Sequence[float], max_step: float = 
         best = int(np.argmin(cost))
         if branch < 0:
             branch = best
-        if best != branch or not cost[branch] <= max_step:
-            return None
+        if best != branch or not (math.isfinite(cost[branch]) and cost[branch] <= max_step):
+            return path[:k], k
         path[k] = prev = shifted[branch]
-    return path
+    return path, n
 
 
-def joints_clear(cell: CellModel, q: np.ndarray, limits: Sequence[tuple[float, float]],
-                 min_manipulability: float | None) -> bool:
-    """Every row of q (N,6) inside the limits, (when given) above the manipulability
-    threshold, and clear of the cell's boxes and of itself (cell.CellModel.collision)."""
-    lim = np.asarray(limits, dtype=float)
-    if not (np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])):
-        return False
-    fs = frames_batch(cell.arm, q)
-    if min_manipulability is not None and not np.all(
-            manipulability_batch(cell.arm, fs) >= min_manipulability):
-        return False
-    a, b = _segments_batch(cell, fs)
+def first_unclear(cell: CellModel, q: np.ndarray, limits: Sequence[tuple[float, float]],
+                  min_manipulability: float | None) -> int | None:
+    """The first row of q (N,6) outside the limits, (when given) under the manipulability
+    threshold, or in collision with the cell's boxes or itself (cell.CellModel.collision);
+    None when every row is clear."""
     n = len(q)
+    if n == 0:
+        return None
+    lim = np.asarray(limits, dtype=float)
+    bad = ~np.all((q >= lim[:, 0]) & (q <= lim[:, 1]), axis=1)  # NaN is never inside
+    fs = frames_batch(cell.arm, q)
+    if min_manipulability is not None:
+        bad |= ~(manipulability_batch(cell.arm, fs) >= min_manipulability)
+    a, b = _segments_batch(cell, fs)
     # a link whose middle is farther from a box than its half length and radius cannot touch
     # it (the distance changes no faster than the point moves): only the others are sampled
     mid, half = (a + b) / 2, np.linalg.norm(b - a, axis=2) / 2
@@ -183,12 +185,14 @@ def joints_clear(cell: CellModel, q: np.ndarray, limits: Sequence[tuple[float, f
         sa, sb = a[near], b[near]
         pts = (sa[:, None, :] + u * (sb - sa)[:, None, :]).reshape(-1, 3)
         gaps = box.distance(pts).reshape(len(sa), -1).min(axis=1) - radii[near]
-        if np.any(gaps < cell.clearance):
-            return False
+        rows = np.nonzero(near)[0]
+        bad[rows[gaps < cell.clearance]] = True
     gaps = segment_distances(a[:, _PAIR_I].reshape(-1, 3), b[:, _PAIR_I].reshape(-1, 3),
                              a[:, _PAIR_J].reshape(-1, 3), b[:, _PAIR_J].reshape(-1, 3))
     gaps = gaps.reshape(n, -1) - (_RADII[_PAIR_I] + _RADII[_PAIR_J])
-    return bool(np.all(gaps >= cell.clearance))
+    bad |= np.any(gaps < cell.clearance, axis=1)
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if len(hits) else None
 
 
 def _segments_batch(cell: CellModel, fs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
