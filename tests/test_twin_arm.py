@@ -162,6 +162,8 @@ def test_a_turn_of_the_wrist_is_timed_at_the_joint_speed_limit(twin: MujocoBacke
     (Pose(0.0, -0.42, 0.30, 0.0), "out_of_reach", "out of reach"),
     (Pose(0.0, -0.40, 0.02, 0.0), "collision", "would come within"),
     (Pose(0.45, -0.30, 0.30, 0.0), "joint_limit", "past its limit"),
+    # the wrist centre 0.4 mm off the shoulder's axis: manipulability 0.0013 < 0.002
+    (Pose(0.1095, -0.42, 0.25, 0.0), "singularity", "near a singularity"),
 ])
 def test_a_target_the_arm_cannot_take_is_refused_before_any_motion(
         twin: MujocoBackend, target: Pose, code: str, words: str) -> None:
@@ -196,6 +198,21 @@ def test_home_is_checked_and_timed_as_the_robot_s_move_j(twin: MujocoBackend) ->
     # lift 4 cm, then a moveJ no faster than the tool's straight line at 0.25 m/s
     straight = math.dist((-0.2, 0.1, 0.08), HOME.position) / 0.25
     assert took >= 0.04 / 0.25 + straight
+
+
+def test_home_past_the_base_axis_is_the_robot_s_move_j_not_a_line(twin: MujocoBackend) -> None:
+    """From the far side of the base, the straight line to home passes over the base axis
+    (no tool-down solution there); the robot's Home is a moveJ, which never meets it, and
+    so is the twin's check: Home passes and ends on the home joints."""
+    assert twin.arm is not None
+    for pose in (Pose(-0.2, -0.1, 0.15, 0.0), Pose(-0.25, -0.42, 0.10, 0.0)):
+        status, _ = run_motion(twin, MoveTo(pose, speed=0.3))
+        assert status == Status.SUCCESS
+    refused = twin.arm.refusals
+    status, _ = run_motion(twin, Home(speed=0.25))
+    assert status == Status.SUCCESS and twin.arm.refusals == refused
+    twin.capture("overhead")
+    assert twin.arm.q == pytest.approx(twin.arm.home_q, abs=1e-3)
 
 
 class ReachFor(MotionSkill):
@@ -290,3 +307,25 @@ def test_a_hand_yaw_that_winds_on_does_not_wind_the_wrist_past_its_limit(
     assert abs(twin.arm.q[5]) < math.pi  # far from its +-2 pi limit after 8 rad of yaw
     status, _ = run_motion(twin, Home(speed=0.25))
     assert status == Status.SUCCESS and twin.arm.refusals == refused
+
+
+def test_trials_run_with_the_arm_and_their_records_say_which(tmp_path: Path) -> None:
+    """`bt-gasket trials --arm ur5`: the trial runs with the arm (its Home and looks checked,
+    none refused); the record names the arm and its refusals, and the settings fingerprint
+    differs from the floating hand's, so a resumed batch never mixes the two."""
+    from bt_gasket.cli import main
+
+    records = {}
+    for arm in ("none", "ur5"):
+        out = tmp_path / arm
+        argv = ["trials", str(TREES / "common.yaml"), "--channel", "straight", "-n", "1",
+                "--seed", "2", "--time-limit", "20", "--jobs", "1", "--no-images", "--quiet",
+                "--out", str(out), "--arm", arm]
+        assert main(argv) == 0
+        (records[arm],) = [json.loads(line)
+                           for line in (out / "trials.jsonl").read_text().splitlines()]
+    hand, arm = records["none"], records["ur5"]
+    assert hand["arm"] == "none" and "arm_refusals" not in hand
+    assert arm["arm"] == "ur5" and arm["arm_refusals"] == 0
+    assert arm["status"] == hand["status"] == "SUCCESS", (arm["reason"], hand["reason"])
+    assert arm["fingerprint"] != hand["fingerprint"]

@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 from bt_gasket.backends.arm.cell import Box
-from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.backends.base import Home, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.backends.ur5.backend import SimulatedClock, UR5Backend
 from bt_gasket.backends.ur5.config import RobotConfig, load_robot_config
 from bt_gasket.backends.ur5.dryrun import DryRunRobot
@@ -113,9 +113,9 @@ def test_box_distance_is_signed() -> None:
     # a joint limit: wrist 3 may not turn far enough for this yaw
     (config(limits={"joint_limits": [[-6.28, 6.28]] * 5 + [[-1.2, 1.2]]}),
      MoveTo(Pose(0.1, 0.0, 0.1, 1.5), 0.2), "wrist 3 joint"),
-    # a singularity: demanding a well-conditioned arm refuses the stretched far side
-    (config(limits={"min_manipulability": 0.06}), MoveTo(Pose(0.0, 0.3, 0.02, 0.0), 0.2),
-     "near a singularity"),
+    # a singularity: the wrist centre 0.4 mm off the shoulder's axis (manipulability 0.0013,
+    # under the default 0.002)
+    (config(), MoveTo(Pose(0.1095, -0.42, 0.25, 0.0), 0.2), "near a singularity"),
     # collision: a fixture box in the forearm's way
     (config(cell={"obstacles": [{"center": (0.0, -0.2, 0.35), "size": (0.6, 0.1, 0.1)}]}),
      MoveTo(Pose(0.0, 0.1, 0.05, 0.0), 0.2), "obstacle 1"),
@@ -132,6 +132,58 @@ def test_a_target_past_a_limit_is_refused_and_nothing_is_sent(
         backend.start(motion)
     assert spy.sent() == []
     assert backend.summary()["refused"] == 1
+
+
+# --- the policy's servo stream goes through the same joint-space envelope ----------------
+
+def stream(*targets: tuple[float, float, float, float]) -> Servo:
+    """A policy-like Servo: two good targets near the middle of the table, then `targets`."""
+    return Servo((Pose(0.0, 0.0, 0.12, 0.0), Pose(0.03, 0.01, 0.10, 0.1),
+                  *(Pose(*t) for t in targets)), period=0.5, speed=0.1)
+
+
+@pytest.mark.parametrize(("cfg", "motion", "reason"), [
+    # reach: the last target straight over the base (inside the box, no tool-down solution)
+    (config(), stream((0.0, -0.42, 0.25, 0.0)), "Servo target 2 .*base axis"),
+    # a joint limit: wrist 3 may not turn far enough for the last target's yaw
+    (config(limits={"joint_limits": [[-6.28, 6.28]] * 5 + [[-1.2, 1.2]]}),
+     stream((0.05, 0.0, 0.1, 1.5)), "Servo target 2 .*wrist 3 joint"),
+    # a singularity: the wrist centre 1.6 cm off the shoulder's (manipulability 0.0086)
+    (config(limits={"min_manipulability": 0.01}), stream((0.125, -0.42, 0.25, 0.0)),
+     "Servo target 2 .*near a singularity"),
+    # collision: a fixture on the table that the last target runs the gripper into
+    (config(cell={"obstacles": [{"center": (0.15, 0.05, 0.06), "size": (0.08, 0.08, 0.1)}]}),
+     stream((0.15, 0.05, 0.06, 0.0)), "Servo target 2 .*obstacle 1"),
+])
+def test_a_servo_stream_past_a_limit_is_refused_and_nothing_is_sent(
+        cfg: RobotConfig, motion: Servo, reason: str) -> None:
+    backend, spy = spied(cfg)
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.12, 0.0), 0.2))
+    spy.calls.clear()
+    with pytest.raises(SafetyLimitError, match=reason):
+        backend.start(motion)
+    assert spy.sent() == []
+    assert backend.summary()["refused"] == 1
+
+
+def test_a_good_servo_stream_runs_and_every_servo_l_is_solved_by_the_guard() -> None:
+    backend, spy = spied(config())
+    run(backend, MoveTo(Pose(0.0, 0.0, 0.12, 0.0), 0.2))
+    guard = backend._require_link().guard
+    solved: list[list[float]] = []
+    check = guard.joint_space.solve
+
+    def counting(pose: Any, current: Any, what: str) -> list[float]:
+        solved.append(list(pose))
+        return check(pose, current, what)
+
+    guard.joint_space.solve = counting  # type: ignore[method-assign]
+    spy.calls.clear()
+    run(backend, stream((0.06, 0.02, 0.08, 0.2)))
+    sent = spy.sent()
+    assert sent.count("servoL") > 10 and set(sent) == {"servoL"}
+    assert len(solved) >= 5  # re-solved every SERVO_RESOLVE_M of the 6 cm stream
+    assert backend.tcp_pose().position == pytest.approx([0.06, 0.02, 0.08], abs=2e-3)
 
 
 def test_home_from_the_table_lifts_straight_up_first() -> None:
@@ -193,3 +245,46 @@ def test_check_cell_refuses_trials_that_could_draw_under_a_fixture(
     assert "refused:" in err and "obstacle 1" in err
     assert main(["check-cell", str(path), "--grid", "0"]) == 2
     assert "--grid" in capsys.readouterr().err
+
+
+def test_the_one_pass_path_check_refuses_every_path_the_per_sample_check_refuses() -> None:
+    """Random moveL lines over the table and beyond its edges, at random yaws: whatever the
+    per-sample walk (IK nearest the last joints, then limits, singularity and collision at
+    every sample) refuses, the one-pass check refuses too; where both pass they end at the
+    same joints."""
+    import numpy as np
+
+    from bt_gasket.backends.arm.kinematics import pose_matrix
+    from bt_gasket.backends.ur5.envelope import JointSpace
+
+    cfg = config(cell={"obstacles": [{"center": (0.1, 0.0, 0.1), "size": (0.1, 0.1, 0.2)}]})
+    js = JointSpace(cfg)
+    w = cfg.world_in_base
+    frames = CellFrames(w.x, w.y, w.z, w.yaw, cfg.yaw_offset, cfg.neutral_yaw)
+    rng = np.random.default_rng(7)
+    outcomes = {"passed": 0, "refused": 0}
+    for _ in range(60):
+        a, b = (Pose(*rng.uniform([-0.45, -0.5, 0.0], [0.45, 0.45, 0.35]),
+                     float(rng.uniform(-1.5, 1.5))) for _ in range(2))
+        start, end = frames.to_base(a), frames.to_base(b)
+        try:
+            q0 = js.solve_any(start, "start")
+        except SafetyLimitError:
+            continue
+        n = max(1, math.ceil(math.dist(start[:3], end[:3]) / 0.01))
+        try:
+            walked: list[float] | str = js._walk_line(pose_matrix(start), pose_matrix(end), n,
+                                                       [q0], "line")[-1]
+        except SafetyLimitError as exc:
+            walked = str(exc)
+        try:
+            fast: list[float] | str = js.line(start, end, q0, "line")
+        except SafetyLimitError as exc:
+            fast = str(exc)
+        if isinstance(walked, str):
+            assert isinstance(fast, str), (a, b, walked)
+            outcomes["refused"] += 1
+        elif not isinstance(fast, str):  # (the one pass samples more densely where joints
+            assert fast == pytest.approx(walked, abs=1e-6)  # turn fast: it may refuse more)
+            outcomes["passed"] += 1
+    assert outcomes["passed"] >= 10 and outcomes["refused"] >= 10, outcomes

@@ -3,13 +3,15 @@
 The hand stays the driven body (welded to its mocap target, as without the arm), so the
 physics is unchanged: the arm is a kinematic puppet. Each link is a capsule of the cell's
 collision model (backends/arm/cell.py, from the same DH table), drawn as a mocap body with
-no contacts; after each control period (and before each render) the joints are solved from
-the hand's pose by the analytic IK, taking the solution nearest the last joints (the branch
-the arm is on). Before a motion starts, `plan` solves its path for joints with the robot's
-own check (backends/arm/checks.py: reach, joint limits, singularity, collision with the
-table, base mount, channel and camera mount, self-collision) and refuses it with the reason
-and its FailureCode, so nothing moves; a MoveTo or Home it passes is slowed to the time the
-UR would take (joint speeds and accelerations), so robot time in the twin is the robot's.
+no contacts; before each render (and in the live view every FOLLOW_PERIOD) the joints are
+solved from the hand's pose by the analytic IK, taking the solution nearest the joints the
+last motion's check solved for the point of its path nearest the hand (the branch the arm is
+on). Before a motion starts, `plan` solves its path for joints with the robot's own check
+(backends/arm/checks.py: reach, joint limits, singularity, collision with the table, base
+mount, channel and camera mount, self-collision; Home as the robot's moveJ to the home
+joints) and refuses it with the reason and its FailureCode, so nothing moves; a MoveTo or
+Home it passes is slowed to the time the UR would take (joint speeds and accelerations), so
+robot time in the twin is the robot's.
 The mount and the cell are robot.yaml's defaults (arm/cell.py, DEFAULT_*).
 """
 
@@ -51,7 +53,7 @@ from bt_gasket.backends.arm.kinematics import (
     pose_matrix,
     rigid_inverse,
 )
-from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Slide
+from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 from bt_gasket.geometry.frames import wrap_angle
@@ -148,6 +150,9 @@ class TwinArm:
         self._flange: int | None = None
         self._solved_at = -math.inf
         self._solved_pose: tuple[float, float, float, float] | None = None
+        # the last accepted motion's checked path: world TCP points (n,3) and their joints
+        self._path: tuple[np.ndarray, np.ndarray] | None = None
+        self._pieces: list[tuple[np.ndarray, np.ndarray]] = []
 
     # --- the scene ---------------------------------------------------------------------------
 
@@ -192,9 +197,11 @@ class TwinArm:
     def follow(self, physics: TwinPhysics, render: bool = False) -> None:
         """Joints from the hand's pose, on the branch nearest the last; the bodies posed.
 
-        The arm only shows in renders, so between them it is solved every FOLLOW_PERIOD of
-        simulated time (often enough to stay on its branch: the hand moves at most 5 cm
-        meanwhile), and never for a hand that has not moved; a render solves it at once."""
+        The arm only shows in renders (and the live view, whose backend calls this every
+        control period: then it is solved every FOLLOW_PERIOD of simulated time), and a
+        render solves it at once, never for a hand that has not moved. The branch comes from
+        the joints the motion's check solved for the point of its path nearest the hand, so
+        no solve between renders is needed to stay on it."""
         now = physics.time
         if not render and now - self._solved_at < FOLLOW_PERIOD:
             return
@@ -206,8 +213,17 @@ class TwinArm:
         self._solved_pose = pose
         # a pose the arm cannot take (refused motions never lead there) keeps the last joints
         with contextlib.suppress(KinematicsError):
-            self.q = self.solve(Pose(*pose), self.q)
+            self.q = self.solve(Pose(*pose), self._reference(p))
         self.pose_bodies(physics.data)
+
+    def _reference(self, tcp: np.ndarray) -> list[float]:
+        """The joints to pick the branch by: those of the checked path's sample nearest the
+        hand (the hand moves along the path the check solved), else the last joints."""
+        if self._path is None:
+            return self.q
+        points, qs = self._path
+        k = int(np.argmin(np.linalg.norm(points - np.asarray(tcp)[None, :3], axis=1)))
+        return list(qs[k])
 
     # --- kinematics in the world frame -------------------------------------------------------
 
@@ -243,11 +259,16 @@ class TwinArm:
     def plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
         """The motion as the twin should run it; SafetyLimitError (with a FailureCode) when the
         arm cannot take its path. A MoveTo or Home comes back slowed to the UR's time."""
+        self._pieces = []
         try:
-            return self._plan(motion, physics)
+            planned = self._plan(motion, physics)
         except SafetyLimitError:
             self.refusals += 1
             raise
+        if self._pieces:  # the path the hand now takes, for the branch of later solves
+            self._path = (np.vstack([p for p, _ in self._pieces]),
+                          np.vstack([q for _, q in self._pieces]))
+        return planned
 
     def _plan(self, motion: Motion, physics: TwinPhysics) -> Motion:
         self.follow(physics, render=True)  # the joints the path starts from, solved now
@@ -269,11 +290,16 @@ class TwinArm:
                 q0 = qs[-1]
             else:
                 q0 = list(self.q)
-            qs = self._line(start, home, "Home", q0)
+            # then the robot's moveJ to the home joints, checked along its joint line as the
+            # robot's envelope checks it (a straight line there may pass the base axis,
+            # which moveJ never meets); the twin's hand goes straight, at lift height or above
+            q1 = list(self.home_q)
+            self.checks.joint_line(q0, q1, "Home (home joints)")
+            self._joint_piece(q0, q1)
             dist = math.dist(start.position, home.position)
-            dq = max(abs(a - b) for a, b in zip(q0, qs[-1], strict=True))
+            dq = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
             joint_speed = home_joint_speed(motion.speed, dist, dq, DEFAULT_MAX_JOINT_SPEED)
-            duration = lift_time + joint_motion_time(self.model, q0, qs[-1], joint_speed,
+            duration = lift_time + joint_motion_time(self.model, q0, q1, joint_speed,
                                                      DEFAULT_JOINT_ACCELERATION)
             return _at_speed(motion, lift_dist + dist, duration)
         if isinstance(motion, PressUntil):
@@ -286,12 +312,31 @@ class TwinArm:
                 nxt = Pose(float(x), float(y), here.z, at.yaw)
                 q = self._line(at, nxt, f"Slide path point {i}", q)[-1]
                 at = nxt
+        elif isinstance(motion, Servo):  # the hand heads for each target in turn, straight
+            q = list(self.q)
+            at = here
+            for i, target in enumerate(motion.poses):
+                q = self._line(at, target, f"Servo target {i}", q)[-1]
+                at = target
         return motion
 
     def _line(self, a: Pose, b: Pose, what: str, q: Sequence[float] | None = None
               ) -> list[list[float]]:
-        return self.checks.line_joints(self.base_pose(a), self.base_pose(b),
-                                       list(self.q if q is None else q), what)
+        qs = self.checks.line_joints(self.base_pose(a), self.base_pose(b),
+                                     list(self.q if q is None else q), what)
+        u = np.linspace(0.0, 1.0, len(qs))[:, None]
+        points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
+        self._pieces.append((points, np.asarray(qs)))
+        return qs
+
+    def _joint_piece(self, q0: Sequence[float], q1: Sequence[float]) -> None:
+        """A moveJ's joint line as a path piece: its samples and their world TCP points."""
+        n = max(1, math.ceil(max(abs(a - b) for a, b in zip(q0, q1, strict=True)) / 0.05))
+        qs = np.asarray(q0) + np.linspace(0.0, 1.0, n + 1)[:, None] * (np.asarray(q1)
+                                                                        - np.asarray(q0))
+        tcp = pose_matrix(self.tcp)
+        points = np.array([(self.base @ frames(self.model, q)[-1] @ tcp)[:3, 3] for q in qs])
+        self._pieces.append((points, qs))
 
     def _line_time(self, qs: list[list[float]], dist: float, speed: float) -> float:
         """moveL's time along the solved line: the tool's trapezoid at speed and the moveL
