@@ -58,9 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                       "idealised weld")
     twin.add_argument("--no-freeze", action="store_true",
                       help="step physics even when nothing can touch the rope (slower)")
-    twin.add_argument("--arm", choices=ARM_CHOICES, default="none",
+    twin.add_argument("--arm", choices=ARM_CHOICES, default="ur5",
                       help="the UR arm carrying the gripper, every motion checked and timed "
-                      "as the robot's (default: none, the floating hand; records say which)")
+                      "as the robot's (default: ur5; none: the floating hand; records say which)")
     p.set_defaults(func=main)
 
 

@@ -32,11 +32,11 @@ def add_arguments(group: argparse._ArgumentGroup) -> None:
     group.add_argument("--twin-params", metavar="FILE", default=None,
                        help="a twin-parameter file, e.g. the rope.yaml of `bt-gasket "
                             "calibrate-rope`; --twin-param wins over it")
-    group.add_argument("--arm", choices=("none", "ur5", "ur5e"), default="none",
+    group.add_argument("--arm", choices=("none", "ur5", "ur5e"), default="ur5",
                        help="the UR arm carrying the twin's gripper: drawn in every render, "
                        "and every motion's path checked for reach, joint limits, singularity "
-                       "and collision and timed at the UR's joint speeds (default: none, the "
-                       "floating hand; see docs/twin.md)")
+                       "and collision and timed at the UR's joint speeds (default: ur5; none: "
+                       "the floating hand, for speed comparisons; see docs/twin.md)")
     group.add_argument("--no-freeze", action="store_true",
                        help="step physics even when nothing can touch the rope (slower)")
 
