@@ -43,10 +43,12 @@ def cli_backends(monkeypatch: pytest.MonkeyPatch) -> CliBackends:
 
 
 @pytest.fixture(autouse=True)
-def _channel_registry_is_per_test(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+def _channel_registry_is_per_test() -> Iterator[None]:
     """A channel file one test registers (process-wide, and exported to BT_GASKET_CHANNELS for
     child processes) must not show up in the next test's list of channels; what a wider
-    fixture registered stays."""
+    fixture registered stays. It takes no monkeypatch: set up before the test's own, it is torn
+    down after it, so a test's monkeypatch.setenv cannot put back a value the registry
+    exported during the test."""
     import os
 
     from bt_gasket.geometry import channel_registry as registry
