@@ -22,7 +22,7 @@ from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.blackboard import FailureCode
 
 from . import pick_place, shift_place
-from .press import Press, record_failed_press
+from .press import Press, record_failed_press, record_reached_press
 
 _PRESS = Press.Params.model_fields
 
@@ -84,10 +84,7 @@ class PlacePress(shift_place.ShiftPlace):
         yield Release(width=0.0)
         info = yield PressUntil(force_n=p.force_n, max_travel=p.rise + p.below_rim,
                                 speed=p.press_speed)
-        self.result = self.result.model_copy(update={
-            "contact_z": info.get("contact_z"), "peak_force": info.get("peak_force"),
-            "reached": True})
-        self.write(bb.LAST_PRESS, self.result)
+        self.result = record_reached_press(self, self.result, info)
         if p.open_before_lift is not None:
             yield Release(width=p.open_before_lift)
         yield MoveTo(Pose(t.place.x, t.place.y, rim + p.approach, t.place.yaw), p.slow_speed)

@@ -110,10 +110,7 @@ class Press(MotionSkill):
             yield MoveTo(above.moved(dz=start - p.approach), speeds.NEAR)
         info = yield PressUntil(force_n=p.force_n, max_travel=start + p.below_rim,
                                 speed=p.speed)
-        self.result = self.result.model_copy(update={
-            "contact_z": info.get("contact_z"), "peak_force": info.get("peak_force"),
-            "reached": True})
-        self.write(bb.LAST_PRESS, self.result)
+        self.result = record_reached_press(self, self.result, info)
         if p.open_before_lift is not None:
             yield Release(width=p.open_before_lift)
         yield MoveTo(above, speeds.TRAVEL)
@@ -130,6 +127,14 @@ class Press(MotionSkill):
             self.feedback_message = (f"pressed s={r.channel_s:.3f}: {self.params.force_n:.0f} N "
                                      f"at {1000 * (r.contact_z - r.rim_height):+.1f} mm from rim")
         return Status.SUCCESS
+
+
+def record_reached_press(skill: MotionSkill, result: Any, info: dict[str, Any]) -> Any:
+    """A press that reached its force: /last_press gets where it met the rope and how hard."""
+    result = result.model_copy(update={"contact_z": info.get("contact_z"),
+                                       "peak_force": info.get("peak_force"), "reached": True})
+    skill.write(bb.LAST_PRESS, result)
+    return result
 
 
 def record_failed_press(skill: MotionSkill, result: Any) -> tuple[Any, FailureCode]:
