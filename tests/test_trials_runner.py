@@ -195,8 +195,12 @@ def test_ctrl_c_or_kill_stops_the_batch_keeps_finished_records_and_leaves_no_wor
         if (out / "trials.jsonl").exists() and (out / "trials.jsonl").read_text().strip():
             break
         time.sleep(0.2)
-    time.sleep(1.0)  # seeds 1 and 2 are idling through their 600 s
+    # seeds 1 and 2 are idling through their 600 s: wait (polling, not a fixed sleep, which a
+    # loaded machine outlasts) until the fork server and a trial process are both up
     workers = descendants(proc.pid)
+    while len(workers) < 2 and time.monotonic() < deadline + 60:
+        time.sleep(0.2)
+        workers = descendants(proc.pid)
     assert len(workers) >= 2  # the fork server and the trial processes
     proc.send_signal(stop)
     _, err = proc.communicate(timeout=60)
