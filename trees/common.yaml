@@ -21,21 +21,31 @@ subtrees:
                     child: {perceive: {name: perceive again, what: gasket}}
 
   look:
-    doc: clear the camera's view, then perceive the gasket (the channel is fixed); accept a
-      gasket partly out of view, or keep the last estimate, rather than stop
+    doc: clear the channel and the gasket from the camera's view at the nearest pose (no trip
+      home), then perceive the gasket (the channel is fixed); failing that, from home, accept
+      a gasket partly out of view, or keep the last estimate, rather than stop
     tree:
-      sequence:
+      selector:
         name: look
         children:
-          - retry: {name: home again, num_failures: 2, child: {home: {}}}
-          - selector:
-              name: perceive gasket
+          - sequence:
+              name: look from nearby
               children:
-                - perceive: {what: gasket}
-                - perceive: {name: perceive partial gasket, what: gasket, min_visible: 0.6}
-                - failure_is_success:
-                    name: keep the last estimate
-                    child: {perceive: {name: perceive again, what: gasket}}
+                - clear_view: {}
+                - perceive: {name: perceive gasket nearby, what: gasket}
+          - sequence:
+              name: look from home
+              children:
+                - retry: {name: home again, num_failures: 2, child: {home: {}}}
+                - selector:
+                    name: perceive gasket
+                    children:
+                      - perceive: {what: gasket}
+                      - perceive: {name: perceive partial gasket, what: gasket,
+                                   min_visible: 0.6}
+                      - failure_is_success:
+                          name: keep the last estimate
+                          child: {perceive: {name: perceive again, what: gasket}}
 
   wall_escape:
     doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the

@@ -14,7 +14,8 @@ import numpy as np
 from bt_gasket.geometry.camera import CameraModel
 from bt_gasket.geometry.frames import Pose
 
-__all__ = ["box_corners", "gripper_in_view", "in_image", "tool_corners"]
+__all__ = ["box_corners", "capsules_clear", "gripper_in_view", "in_image", "shadow_on",
+           "tool_corners"]
 
 
 def box_corners(centre: np.ndarray, rotation: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -92,3 +93,43 @@ def gripper_in_view(camera: CameraModel, tcp: Pose | None, tool: JawTool) -> tup
     across = tool.jaw_stroke + 2 * tool.pad_thickness + GRIPPER_BODY_MARGIN
     box = tool_corners(tcp, across, GRIPPER_DEPTH, GRIPPER_HEIGHT)
     return ("gripper",) if in_image(camera, box) else ()
+
+
+def shadow_on(centre: np.ndarray, points: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where points (N, 3) hide the plane at height z from a camera at centre: their central
+    projections onto it (N, 2), and how much each is magnified there (N,; a point at the
+    camera's height or above hides everything, so its factor is infinite)."""
+    c = np.asarray(centre, float)
+    p = np.asarray(points, float).reshape(-1, 3)
+    below = c[2] - p[:, 2]
+    with np.errstate(divide="ignore"):
+        factor = np.where(below > 1e-6, (c[2] - z) / np.maximum(below, 1e-6), np.inf)
+    xy = c[:2] + (p[:, :2] - c[:2]) * np.where(np.isfinite(factor), factor, 0.0)[:, None]
+    return xy, factor
+
+
+def capsules_clear(camera: CameraModel, capsules: np.ndarray, region: np.ndarray, z: float,
+                   margin: float) -> bool:
+    """Whether no capsule (K, 7: axis end a, axis end b, radius) hides any region point
+    (N, 2, on the plane at height z) from the camera, with margin to spare.
+
+    A pinhole camera sees a table point along the ray from its centre, so a solid hides
+    exactly the central projection of itself onto the table: a capsule's is a segment (lines
+    stay lines) thickened by its radius times the larger of its ends' magnifications.
+    """
+    caps = np.asarray(capsules, float).reshape(-1, 7)
+    pts = np.asarray(region, float).reshape(-1, 2)
+    if len(caps) == 0 or len(pts) == 0:
+        return True
+    centre = np.asarray(camera.cam_to_world, float)[:3, 3]
+    a, fa = shadow_on(centre, caps[:, 0:3], z)
+    b, fb = shadow_on(centre, caps[:, 3:6], z)
+    reach = caps[:, 6] * np.maximum(fa, fb) + margin
+    if not np.all(np.isfinite(reach)):
+        return False
+    ab = b - a
+    t = np.einsum("knd,kd->kn", pts[None, :, :] - a[:, None, :], ab) / np.maximum(
+        np.einsum("kd,kd->k", ab, ab), 1e-12)[:, None]
+    nearest = a[:, None, :] + np.clip(t, 0.0, 1.0)[:, :, None] * ab[:, None, :]
+    dist = np.linalg.norm(pts[None, :, :] - nearest, axis=2)
+    return bool(np.all(dist >= reach[:, None]))

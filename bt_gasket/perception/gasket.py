@@ -83,6 +83,8 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
     parts = gasket_mask(seg, camera, spec)
     if not parts:
         raise GasketNotFound("no gasket in view: no white region as large as a piece of it")
+    if len(parts) > 1 and frame.in_view:
+        parts = _off_the_tool(parts, spec.diameter / pixel_scale(camera))
     if len(parts) > 1:
         blocker = _occluder(parts, seg, frame.in_view)
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
@@ -168,6 +170,19 @@ def perceive_gasket(frame: Frame, channel: ChannelEstimate | None = None,
 def _by(in_view: tuple[str, ...]) -> str:
     """' (by the gripper)' when the capturer said an object is in view, else nothing."""
     return f" (by the {' or the '.join(in_view)})" if in_view else ""
+
+
+def _off_the_tool(parts: list[np.ndarray], diameter_px: float) -> list[np.ndarray]:
+    """The white parts that could be rope, when a tool is in view: a light cap or highlight
+    on the arm or the gripper is a blob far thicker than the rope (its widest inscribed
+    circle over 0.8 rope diameters; a single strand's is half one), while two strands side by
+    side would fail as touching anyway. All of them when none is that thin."""
+    thin = []
+    for p in parts:
+        depth = cv2.distanceTransform(np.pad(p.astype(np.uint8), 1), cv2.DIST_L2, 5)
+        if float(depth.max()) <= 0.8 * diameter_px:
+            thin.append(p)
+    return thin or parts
 
 
 def _occluder(parts: list[np.ndarray], seg: Segmentation, in_view: tuple[str, ...] = ()) -> str:

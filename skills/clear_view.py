@@ -1,0 +1,143 @@
+"""Clear view: the nearest pose from which neither tool nor arm hides what the next look reads.
+
+Perception reads only the channel and the gasket, so a look needs those clear in the overhead
+image, not the whole image: a trip to Home (about 0.5 m each way) after every step is most of
+that step's travel. This skill lifts the tool and moves it to the nearest pose, at a safe
+height, from which the tool and the arm (the UR5's links, from its kinematics) cast no shadow
+through the camera's centre onto the region: the channel and the gasket's last estimate,
+dilated by a margin. Without a channel estimate (the first look), a camera model (no frame
+yet) or such a pose, it goes Home.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from bt_gasket import blackboard as bb
+from bt_gasket.backends.arm import cell as arm_cell
+from bt_gasket.backends.arm import kinematics as kin
+from bt_gasket.backends.base import Home, Motion, MoveTo, Pose
+from bt_gasket.geometry.camera import CameraModel
+from bt_gasket.geometry.visibility import (
+    GRIPPER_BODY_MARGIN,
+    GRIPPER_DEPTH,
+    GRIPPER_HEIGHT,
+    JawTool,
+    capsules_clear,
+)
+from bt_gasket.geometry.workspace import REACHABLE, WORKSPACE
+from bt_gasket.planning import speeds
+from bt_gasket.skill import MotionSkill
+
+__all__ = ["ClearView", "look_pose", "region_of", "view_capsules"]
+
+# The default cell's arm (examples/robot.yaml; the twin's arm mounts the same way)
+_CELL = arm_cell.CellModel(kin.UR5, arm_cell.base_in_world(*arm_cell.DEFAULT_WORLD_IN_BASE),
+                           arm_cell.DEFAULT_TCP, ())
+_WORLD_IN_BASE = np.linalg.inv(_CELL.base_in_world)
+_TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
+_RADII = np.array([r for _, r in arm_cell.LINKS])
+
+
+def view_capsules(tcp: Pose, tool: JawTool, arm: bool = True) -> np.ndarray | None:
+    """The solids that may hide the table from the camera with the tool at tcp (K, 7: axis
+    ends and radius): the gripper, and the arm's links from the UR5's inverse kinematics
+    (the solution nearest the home joints, the branch the arm works in). None: the arm
+    cannot reach tcp there, or only near a singularity."""
+    across = tool.jaw_stroke + 2 * tool.pad_thickness + GRIPPER_BODY_MARGIN
+    base = np.array([tcp.x, tcp.y, tcp.z])
+    top = base + np.array([0.0, 0.0, GRIPPER_HEIGHT])
+    caps = [np.r_[base, top, math.hypot(across, GRIPPER_DEPTH) / 2]]
+    if arm:
+        c, s = math.cos(tcp.yaw), math.sin(tcp.yaw)
+        world = np.eye(4)
+        world[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _TOOL_DOWN
+        world[:3, 3] = base
+        target = _WORLD_IN_BASE @ world @ kin.rigid_inverse(kin.pose_matrix(_CELL.tcp))
+        home = arm_cell.DEFAULT_HOME_JOINTS
+        q = kin.nearest(kin.inverse_all(_CELL.arm, target, q6_free=home[5]), home)
+        if q is None or kin.manipulability(_CELL.arm, q) < 2 * kin.MANIPULABILITY_MIN:
+            return None
+        caps += [np.r_[a, b, r] for (a, b), r in zip(_CELL.segments(q), _RADII, strict=True)]
+    return np.array(caps)
+
+
+def region_of(channel: bb.ChannelEstimate, gasket: bb.GasketEstimate | None) -> np.ndarray:
+    """The table points a look reads (N, 2): the channel's centreline and the gasket's."""
+    parts = [np.asarray(channel.centreline, float)[:, :2]]
+    if gasket is not None:
+        parts.append(np.asarray(gasket.centreline, float)[:, :2])
+    return np.vstack(parts)
+
+
+def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool, *,
+              z: float = 0.0, height: float = 0.12, margin: float = 0.05, step: float = 0.02,
+              arm: bool = True) -> Pose | None:
+    """The pose nearest tcp (in the horizontal, at `height`, the tool's yaw kept) from which
+    neither tool nor arm hides any region point (on the plane at z) within margin; None when
+    no reachable pose on a grid of `step` clears it."""
+    xs = np.arange(WORKSPACE.xmin, WORKSPACE.xmax + 1e-9, step)
+    ys = np.arange(WORKSPACE.ymin, WORKSPACE.ymax + 1e-9, step)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    here = np.array([[tcp.x, tcp.y]])
+    grid = np.vstack([here, grid])
+    r = np.linalg.norm(grid - np.asarray(REACHABLE.base_xy), axis=1)
+    grid = grid[(r >= REACHABLE.reach_min) & (r <= REACHABLE.reach_max)]
+    order = np.argsort(np.linalg.norm(grid - here, axis=1), kind="stable")
+    for x, y in grid[order]:
+        if not WORKSPACE.contains(float(x), float(y), height):
+            continue
+        pose = Pose(float(x), float(y), height, tcp.yaw)
+        caps = view_capsules(pose, tool, arm)
+        if caps is not None and capsules_clear(camera, caps, region, z, margin):
+            return pose
+    return None
+
+
+class ClearView(MotionSkill):
+    """Move to the nearest pose that leaves the channel and the gasket clear in the overhead
+    camera (else Home)."""
+
+    class Params(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        height: float = Field(0.12, gt=0.05, le=0.4, description="m: the look height, above "
+                              "any rope or channel (lower hides less: nearer the table, the "
+                              "tool's shadow in the image is smaller)")
+        margin: float = Field(0.05, ge=0.0, description="m kept clear around the channel and "
+                              "the gasket's last estimate (the step may have moved the rope)")
+        step: float = Field(0.02, gt=0.0, description="m: the grid the pose is sought on")
+        speed: float = Field(speeds.TRAVEL, gt=0, le=1.0, description="m/s: the moves")
+        home_speed: float = Field(speeds.HOME, gt=0, le=1.0,
+                                  description="m/s: the fall-back to Home")
+
+    params: Params
+
+    READS: ClassVar[dict[str, str]] = {
+        bb.FRAME: "the camera model of the last look",
+        bb.CHANNEL: "the channel (the region to keep clear)",
+        bb.GASKET: "the gasket's last estimate (kept clear too)",
+    }
+
+    def motions(self) -> Iterator[Motion]:
+        p = self.params
+        backend = self.require_backend()
+        frame, channel = self.read(bb.FRAME), self.read(bb.CHANNEL)
+        pose = None
+        if frame is not None and channel is not None:
+            tcp = backend.tcp_pose()
+            region = region_of(channel, self.read(bb.GASKET))
+            pose = look_pose(frame.camera, region, tcp, backend.tool, z=channel.rim_height,
+                             height=p.height, margin=p.margin, step=p.step)
+        if pose is None:
+            self.feedback_message = "no clear pose nearby: home"
+            yield Home(speed=p.home_speed)
+            return
+        self.feedback_message = f"looking from ({pose.x:.2f}, {pose.y:.2f}, {pose.z:.2f})"
+        if tcp.z < pose.z - 1e-3:  # straight up first: a sideways move low sweeps the channel
+            yield MoveTo(Pose(tcp.x, tcp.y, pose.z, tcp.yaw), p.speed)
+        yield MoveTo(pose, p.speed)
