@@ -84,7 +84,7 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
     if not parts:
         raise GasketNotFound("no gasket in view: no white region as large as a piece of it")
     if len(parts) > 1 and frame.in_view:
-        parts = _off_the_tool(parts, spec.diameter / pixel_scale(camera))
+        parts = _off_the_tool(parts, seg, spec.diameter / pixel_scale(camera))
     if len(parts) > 1:
         blocker = _occluder(parts, seg, frame.in_view)
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
@@ -172,17 +172,28 @@ def _by(in_view: tuple[str, ...]) -> str:
     return f" (by the {' or the '.join(in_view)})" if in_view else ""
 
 
-def _off_the_tool(parts: list[np.ndarray], diameter_px: float) -> list[np.ndarray]:
-    """The white parts that could be rope, when a tool is in view: a light cap or highlight
-    on the arm or the gripper is a blob far thicker than the rope (its widest inscribed
-    circle over 0.8 rope diameters; a single strand's is half one), while two strands side by
-    side would fail as touching anyway. All of them when none is that thin."""
-    thin = []
+def _off_the_tool(parts: list[np.ndarray], seg: Segmentation, diameter_px: float
+                  ) -> list[np.ndarray]:
+    """The white parts that could be rope, when a tool is in view.
+
+    A light tube or cap of the arm or the gripper is a blob far thicker than the rope (its
+    widest inscribed circle over 0.8 rope diameters; a single strand's is half one; two
+    strands side by side would fail as touching anyway). The robot is the off-table region
+    around such blobs, and a white sliver inside it (a highlight, a seam) goes with it; the
+    rope lies on the table or the channel, apart from the robot when the look pose keeps them
+    clear. All the parts when nothing is left.
+    """
+    thick = np.zeros(parts[0].shape, bool)
     for p in parts:
         depth = cv2.distanceTransform(np.pad(p.astype(np.uint8), 1), cv2.DIST_L2, 5)
-        if float(depth.max()) <= 0.8 * diameter_px:
-            thin.append(p)
-    return thin or parts
+        if float(depth.max()) > 0.8 * diameter_px:
+            thick |= p
+    if not thick.any():
+        return parts
+    _, labels = cv2.connectedComponents((~seg.table | thick).astype(np.uint8), connectivity=8)
+    robot = np.isin(labels, np.unique(labels[thick]))
+    kept = [p for p in parts if np.count_nonzero(p & robot) < 0.5 * np.count_nonzero(p)]
+    return kept or parts
 
 
 def _occluder(parts: list[np.ndarray], seg: Segmentation, in_view: tuple[str, ...] = ()) -> str:
