@@ -59,7 +59,7 @@ workspace:
 
 # Caps: a motion asking for more is refused before anything is sent.
 limits:
-  max_speed: 0.25                 # m/s, moveL tool speed
+  max_speed: 0.5                  # m/s, moveL tool speed (person-free cell: half the UR5 rating)
   acceleration: 1.2               # m/s^2, used for every moveL and slide
   max_joint_speed: 1.05           # rad/s, moveJ (Home)
   joint_acceleration: 1.4         # rad/s^2

@@ -218,7 +218,7 @@ class ToolSpec:
     pad_height: float = 0.014
     tip_height: float = 0.002  # the hard tips below the pads
     tip_thickness: float = 0.0045  # each tip: 9 mm across both when closed, under the groove
-    max_speed: float = 0.25  # m/s, MoveTo
+    max_speed: float = 0.5  # m/s, MoveTo
     max_home_speed: float = 1.05  # Home: tool speed, m/s (the robot's moveJ matches its time)
     max_press_speed: float = 0.02  # m/s
     max_slide_speed: float = 0.1  # m/s

@@ -1,21 +1,28 @@
 """The cell's motion speeds: what a UR5 runs in a person-free cell, inside the ToolSpec caps.
 
 The authors' 0.1 m/s is a conservative default, not a limit. With no person in the cell
-(no collaborative operation, so ISO/TS 15066's body-region limits do not apply) a UR5 runs
-linear moves at ur_rtde's moveL default of 0.25 m/s (1.2 m/s^2), a quarter of the UR5's
-1 m/s tool-speed rating (Universal Robots, UR5 technical specifications), and joint moves
-at about half of its 3.14 rad/s joint rating. Every number here stays under the caps of
-`bt_gasket.backends.base.ToolSpec` (and robot.yaml's defaults, which the UR5 backend
-enforces): moves 0.25 m/s, home 0.25 m/s, presses 0.02 m/s, slides 0.1 m/s.
+(no collaborative operation, so ISO/TS 15066's body-region limits do not apply; the cell is
+fenced or the robot stops when someone enters) a UR5 may run free moves at half its 1 m/s
+tool-speed rating (Universal Robots, UR5 technical specifications): 0.5 m/s, with ur_rtde's
+moveL default acceleration of 1.2 m/s^2, so a move reaches that speed only after 10 cm and
+most moves of this cell (5-30 cm) stay in their ramps. Joint moves (Home) run at about a
+third of the 3.14 rad/s joint rating (robot.yaml's max_joint_speed 1.05 rad/s). Everything
+near contact keeps its slow speed: the last centimetres to a grasp or release, lifting a
+rope, a press near its expected contact and a slide under force. A rope carried at 0.5 m/s
+is checked by the outcomes of the development seeds (docs/results.md, "Open channels, sixth
+stop").
+Every number here stays under the caps of `bt_gasket.backends.base.ToolSpec` (and
+robot.yaml's defaults, which the UR5 backend enforces): moves 0.5 m/s, home 0.5 m/s,
+presses 0.02 m/s, slides 0.1 m/s.
 """
 
 from __future__ import annotations
 
-TRAVEL = 0.25  # m/s: free moves through the air (ToolSpec.max_speed, ur_rtde's moveL default)
+TRAVEL = 0.5  # m/s: free moves through the air (ToolSpec.max_speed, robot.yaml's max_speed)
 NEAR = 0.05  # m/s: the last centimetres down to a grasp or a release, and lifting a rope
 # Home: tool speed, m/s, on both backends (the UR5's moveJ is timed to match it), capped by
-# robot.yaml's limits.max_speed (0.25 m/s by default), which the UR5 backend enforces
-HOME = 0.25
+# robot.yaml's limits.max_speed (0.5 m/s by default), which the UR5 backend enforces
+HOME = 0.5
 PRESS_CONTACT = 0.01  # m/s: the press near its expected contact (the authors' 1 cm/s)
 # m above the rim where a press slows to its contact speed: the top of a 13 mm rope resting
 # on the 12.7 mm mouth is at about rim + 8 mm (one lying on the channel's top face, at rim +

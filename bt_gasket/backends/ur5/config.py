@@ -75,7 +75,7 @@ class WorkspaceBox(_Section):
 class Limits(_Section):
     """Caps: a motion asking for more is refused before the robot moves."""
 
-    max_speed: float = Field(0.25, gt=0, le=1.0)  # tool speed, m/s (moveL)
+    max_speed: float = Field(0.5, gt=0, le=1.0)  # tool speed, m/s (moveL)
     acceleration: float = Field(1.2, gt=0, le=3.0)  # tool acceleration used for moveL, m/s^2
     max_joint_speed: float = Field(1.05, gt=0, le=3.14)  # rad/s (moveJ to home)
     joint_acceleration: float = Field(1.4, gt=0, le=5.0)  # rad/s^2
