@@ -80,7 +80,10 @@ def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool,
               arm: bool = True) -> Pose | None:
     """The pose nearest tcp (in the horizontal, at `height`, the tool's yaw kept) from which
     neither tool nor arm hides any region point (on the plane at z) within margin; None when
-    no reachable pose on a grid of `step` clears it."""
+    no reachable pose on a grid of `step` clears it, or the camera model has no centre above
+    the tool (a cell calibrated by a table homography alone: it cannot say what hides what)."""
+    if float(np.asarray(camera.cam_to_world)[2, 3]) <= height + GRIPPER_HEIGHT:
+        return None
     xs = np.arange(WORKSPACE.xmin, WORKSPACE.xmax + 1e-9, step)
     ys = np.arange(WORKSPACE.ymin, WORKSPACE.ymax + 1e-9, step)
     grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
@@ -127,9 +130,8 @@ class ClearView(MotionSkill):
         p = self.params
         backend = self.require_backend()
         frame, channel = self.read(bb.FRAME), self.read(bb.CHANNEL)
-        pose = None
+        tcp, pose = backend.tcp_pose(), None
         if frame is not None and channel is not None:
-            tcp = backend.tcp_pose()
             region = region_of(channel, self.read(bb.GASKET))
             pose = look_pose(frame.camera, region, tcp, backend.tool, z=channel.rim_height,
                              height=p.height, margin=p.margin, step=p.step)
