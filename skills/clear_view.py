@@ -78,12 +78,17 @@ def region_of(channel: bb.ChannelEstimate, gasket: bb.GasketEstimate | None) -> 
 def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool, *,
               z: float = 0.0, height: float = 0.12, margin: float = 0.05, step: float = 0.02,
               arm: bool = True) -> Pose | None:
-    """The pose nearest tcp (in the horizontal, at `height`, the tool's yaw kept) from which
+    """The pose nearest tcp (tcp itself when it is at `height` or above; else in the
+    horizontal, at `height`, the tool's yaw kept) from which
     neither tool nor arm hides any region point (on the plane at z) within margin; None when
     no reachable pose on a grid of `step` clears it, or the camera model has no centre above
     the tool (a cell calibrated by a table homography alone: it cannot say what hides what)."""
     if float(np.asarray(camera.cam_to_world)[2, 3]) <= height + GRIPPER_HEIGHT:
         return None
+    if tcp.z >= height - 1e-3:  # already up and out of the way (at home, say): stay
+        caps = view_capsules(tcp, tool, arm)
+        if caps is not None and capsules_clear(camera, caps, region, z, margin):
+            return tcp
     xs = np.arange(WORKSPACE.xmin, WORKSPACE.xmax + 1e-9, step)
     ys = np.arange(WORKSPACE.ymin, WORKSPACE.ymax + 1e-9, step)
     grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
@@ -140,6 +145,8 @@ class ClearView(MotionSkill):
             yield Home(speed=p.home_speed)
             return
         self.feedback_message = f"looking from ({pose.x:.2f}, {pose.y:.2f}, {pose.z:.2f})"
+        if pose == tcp:
+            return
         if tcp.z < pose.z - 1e-3:  # straight up first: a sideways move low sweeps the channel
             yield MoveTo(Pose(tcp.x, tcp.y, pose.z, tcp.yaw), p.speed)
         yield MoveTo(pose, p.speed)
