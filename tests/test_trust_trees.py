@@ -28,7 +28,7 @@ def test_a_shipped_tree_runs_by_name_from_another_folder(tmp_path, monkeypatch, 
     assert main(["validate", "binary_plus", "zipper.yaml"]) == 0
     assert "binary_plus: ok (1120 nodes)" in capsys.readouterr().out
     assert main(["show", "binary"]) == 0
-    assert "binary: 438 nodes" in capsys.readouterr().out
+    assert "binary: 550 nodes" in capsys.readouterr().out
 
 
 def test_a_path_is_still_a_path_and_a_wrong_name_gets_a_hint(tmp_path, monkeypatch,

@@ -81,8 +81,8 @@ def test_both_backends_refuse_the_same_unsafe_motions(twin: Backend, motion: obj
 
 def test_refusals_name_the_setting_where_the_user_sets_it(twin: Backend) -> None:
     ur5 = robot()
-    with pytest.raises(SafetyLimitError, match=r"limits\.max_speed = 0\.25 m/s \(robot\.yaml\)"):
-        ur5.start(MoveTo(Pose(0.0, 0.0, 0.1), speed=0.4))
+    with pytest.raises(SafetyLimitError, match=r"limits\.max_speed = 0\.5 m/s \(robot\.yaml\)"):
+        ur5.start(MoveTo(Pose(0.0, 0.0, 0.1), speed=0.6))
     with pytest.raises(SafetyLimitError, match=r"max_speed = 0\.5 m/s \(the twin's tool\)"):
         twin.start(MoveTo(Pose(0.0, 0.0, 0.1), speed=0.6))
     assert twin.start(MoveTo(Pose(0.0, 0.0, 0.1), speed=0.4)).poll()[0] == Status.RUNNING

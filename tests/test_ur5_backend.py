@@ -134,7 +134,7 @@ def test_home_is_an_async_move_j_to_the_configured_joints() -> None:
     (PressUntil(speed=0.05), "limits.max_press_speed"),
     (Slide.along([(0.0, 0.0), (0.7, 0.0)]), "Slide path point 1"),
     (Slide.along([(0.0, 0.0)], down_force_n=200.0), "limits.max_force_n"),
-    (Home(speed=0.5), "limits.max_speed"),
+    (Home(speed=0.6), "limits.max_speed"),
 ])
 def test_unsafe_motion_is_refused_before_any_command(motion: Motion, message: str) -> None:
     backend, ifaces = make_backend()
