@@ -56,6 +56,8 @@ class PickPlaceParams(BaseModel):
                                "48 mm); set, the jaws open only this far to pick")
     pad_thickness: float = Field(0.008, ge=0, description="m: each jaw pad, across the rope")
     wall_margin: float = Field(0.004, ge=0, description="m: extra room kept from the wall")
+    rope_clearance: float = Field(0.002, ge=0, description="m: an open jaw offset across the "
+                                  "rope keeps this far from the rope's surface")
     pad_length: float = Field(0.024, gt=0, description="m: each jaw pad, along the rope")
     max_pick_shift: float = Field(0.08, ge=0, description="m: how far along the gasket a pick "
                                   "may move to clear the wall")
@@ -194,6 +196,7 @@ class PickPlace(MotionSkill):
         return Gripper(jaw_opening=p.jaw_opening, pad_thickness=p.pad_thickness,
                        pad_length=p.pad_length, wall_margin=p.wall_margin,
                        max_pick_shift=p.max_pick_shift, grasp_z=p.grasp_z,
+                       rope_clearance=p.rope_clearance,
                        mouth_grasp_dz=p.mouth_grasp_dz, rope_radius=self.rope_radius,
                        yaw_offsets=tuple(math.radians(y) for y in p.yaw_offsets))
 

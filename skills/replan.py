@@ -9,7 +9,11 @@ being deferred is dropped, so one stubborn point cannot use up the trial. Re-pla
 re-place and defer are bounded (max_replans); past that budget a failing step is simply
 dropped, and once give_up_after steps have been dropped so (no step is left that the
 recoveries can do) the re-plan fails at once with the reason, so a hopeless tail ends the
-run instead of idling to the time limit. The reason is always on /last_failure.
+run instead of idling to the time limit. A gasket lying against the wall where no way out
+reaches it ends sooner: after walled_after re-plans in a row that each followed a
+wall-blocked failure with no step finished in between, the re-plan fails at once (each such
+re-plan has already cost a whole round of the ways out). The reason is always on
+/last_failure; the trial record's end_reason is then `gave_up`.
 """
 
 from __future__ import annotations
@@ -40,6 +44,10 @@ class Replan(Skill):
         give_up_after: int | None = Field(6, ge=0, description="steps dropped past the "
                                           "budget before the run ends with the reason; "
                                           "unset: drop to the plan's end")
+        walled_after: int | None = Field(3, ge=1, description="re-plans in a row after a "
+                                         "wall-blocked failure, with no step finished "
+                                         "between them, before the run ends with the "
+                                         "reason; unset: never for that alone")
 
     params: Params
 
@@ -54,6 +62,8 @@ class Replan(Skill):
         self.replans = 0
         self.dropped = 0  # steps dropped past the budget
         self._failed_before: set[str] = set()
+        self.walled = 0  # re-plans in a row after wall_blocked with no step finished
+        self._walled_cursor: int | None = None
 
     def update(self) -> Status:
         plan, channel, gasket = (self.read(k) for k in (bb.PLAN, bb.CHANNEL, bb.GASKET))
@@ -63,6 +73,7 @@ class Replan(Skill):
         last = self.read(bb.LAST_FAILURE)
         why = f"{last.skill}: {last.reason}" if last is not None else "a step failed"
         step = plan.current
+        walled = self._walled_in(plan, last)
         if self.replans >= self.params.max_replans:
             if step is None:
                 return self.fail(f"gave up after {self.replans} re-plans; last: {why}",
@@ -73,12 +84,16 @@ class Replan(Skill):
                                  f"{self.replans} re-plans, {len(plan.steps) - plan.cursor} "
                                  f"left that the recoveries could not do; last: {why}",
                                  code=FailureCode.REPLANS_EXHAUSTED)
+            if walled:
+                return self._walled_out(why)
             # the budget is spent: no more re-placements, only move past the failing step
             self.dropped += 1
             self.write(bb.PLAN, replan(plan, [], drop_current=True))
             self.feedback_message = (f"re-plan budget ({self.params.max_replans}) spent: "
                                      f"drop the failing step (after {why})")
             return Status.SUCCESS
+        if walled:
+            return self._walled_out(why)
         self.replans += 1
         key = step.model_dump_json() if step is not None else ""
         again = key in self._failed_before
@@ -93,3 +108,21 @@ class Replan(Skill):
                                  f"{', defer' if defer else ', drop'} the failing step; "
                                  f"{len(new_plan.steps)} steps left (after {why})")
         return Status.SUCCESS
+
+    def _walled_out(self, why: str) -> Status:
+        return self.fail(f"gave up: the gasket lies against the wall where no way out "
+                         f"reaches it ({self.walled} re-plans in a row after a wall-blocked "
+                         f"pick, no step done between); last: {why}",
+                         code=FailureCode.REPLANS_EXHAUSTED)
+
+    def _walled_in(self, plan: bb.InsertionPlan, last: bb.Failure | None) -> bool:
+        """Count this re-plan if a wall-blocked pick called it and no step was finished
+        since the last such re-plan; True once walled_after are counted in a row."""
+        if last is None or last.code != FailureCode.WALL_BLOCKED:
+            self.walled, self._walled_cursor = 0, None
+            return False
+        fresh = self._walled_cursor is None or plan.cursor > self._walled_cursor
+        self.walled = 1 if fresh else self.walled + 1
+        self._walled_cursor = plan.cursor
+        limit = self.params.walled_after
+        return limit is not None and self.walled >= limit

@@ -59,6 +59,46 @@ def test_a_plan_whose_steps_keep_failing_ends_with_the_reason_not_at_the_time_li
     assert "PickBlocked" in failure.reason  # the fault that started it
 
 
+def test_a_gasket_walled_in_ends_after_three_re_plans_with_no_step_done() -> None:
+    scene()
+    plan = plan_open("binary")
+    put(bb.PLAN, plan)
+    walled = bb.Failure(skill="relay", reason="target: PickBlocked: no pick within 160 mm",
+                        code=bb.FailureCode.WALL_BLOCKED)
+    put(bb.LAST_FAILURE, walled)
+    root = load_tree_string("version: 1\nroot:\n  replan: {}\n", file="<test>")
+    root.tick_once()
+    root.tick_once()
+    assert root.status == Status.SUCCESS  # two re-plans: the failing steps deferred
+    # a step finished in between: the count starts again
+    now = py_trees.blackboard.Blackboard.get(bb.PLAN)
+    put(bb.PLAN, now.model_copy(update={"cursor": now.cursor + 1}))
+    put(bb.LAST_FAILURE, walled)
+    root.tick_once()
+    root.tick_once()
+    assert root.status == Status.SUCCESS
+    put(bb.LAST_FAILURE, walled)
+    root.tick_once()  # the third in a row with no step done
+    assert root.status == Status.FAILURE
+    failure = py_trees.blackboard.Blackboard.get(bb.LAST_FAILURE)
+    assert failure.code == bb.FailureCode.REPLANS_EXHAUSTED
+    assert failure.reason.startswith("gave up: the gasket lies against the wall"), failure
+    assert "PickBlocked" in failure.reason
+    record_ = record("FAILURE", f"replan: {failure.reason}")
+    assert record_.end_reason == "gave_up"
+
+
+def test_a_failure_that_is_not_the_wall_does_not_count_as_walled_in() -> None:
+    scene()
+    put(bb.PLAN, plan_open("binary"))
+    root = load_tree_string("version: 1\nroot:\n  replan: {}\n", file="<test>")
+    for code in ("wall_blocked", "wall_blocked", "grasp_missed", "wall_blocked",
+                 "wall_blocked"):
+        put(bb.LAST_FAILURE, bb.Failure(skill="x", reason="why", code=code))
+        root.tick_once()
+        assert root.status == Status.SUCCESS, code
+
+
 def record(status: str, reason: str | None, **extra: object) -> TrialRecord:
     return TrialRecord(key=f"t/straight/{status}", fingerprint="f", tree="t", tree_path="t.yaml",
                        channel="straight", seed=1, time_limit=600, period=0.02, status=status,

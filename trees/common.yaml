@@ -39,8 +39,10 @@ subtrees:
 
   wall_escape:
     doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the
-      jaws turned to lie along the wall, a narrower opening, the rope rolled off the wall
-      with the closed jaws, the rope picked further along and re-laid; each then picks again
+      jaws turned to lie along the wall, a narrower opening, the pads tight to the wall, the
+      rope rolled off the wall with the closed jaws (twice, looking after each), the rope
+      picked further along and re-laid; each then picks again, and presses the point before
+      the jaws lift (a rope released beside the wall springs back to it)
     tree:
       sequence:
         name: off the wall
@@ -49,25 +51,35 @@ subtrees:
           - selector:
               name: ways out of the wall
               children:
-                - pick_place: {name: pick at another yaw, yaw_offsets: [0, 30, -30, 55, -55]}
-                - pick_place: {name: pick narrower, jaw_opening: 0.03,
-                               yaw_offsets: [0, 30, -30, 55, -55]}
+                - place_press: {name: pick at another yaw, low_carry: false, yaw_offsets: [0, 30, -30, 55, -55]}
+                - place_press: {name: pick narrower, low_carry: false, jaw_opening: 0.03,
+                                yaw_offsets: [0, 30, -30, 55, -55]}
+                - place_press: {name: pick tight to the wall, low_carry: false,
+                                wall_margin: 0.0015, rope_clearance: 0.001,
+                                yaw_offsets: [0, 30, -30, 55, -55]}
                 - sequence:
                     name: roll it off the wall
                     children:
                       - roll_off_wall: {}
                       - look: {}
-                      - pick_place: {name: pick after rolling, yaw_offsets: [0, 30, -30]}
+                      - roll_off_wall: {name: roll off again}
+                      - look: {}
+                      - place_press: {name: pick after rolling, low_carry: false,
+                                      wall_margin: 0.0015, rope_clearance: 0.001,
+                                      yaw_offsets: [0, 30, -30, 55, -55]}
                 - sequence:
                     name: re-lay it
                     children:
-                      - relay: {}
+                      - relay: {wall_margin: 0.0015, rope_clearance: 0.001}
                       - look: {}
-                      - pick_place: {name: pick after re-laying, yaw_offsets: [0, 30, -30]}
+                      - place_press: {name: pick after re-laying, low_carry: false,
+                                      wall_margin: 0.0015, rope_clearance: 0.001,
+                                      yaw_offsets: [0, 30, -30, 55, -55]}
 
   pick:
-    doc: pick the gasket at s and lay it at s (re-grasp on a miss); a pick the wall blocks
-      takes a way out of the wall
+    doc: pick the gasket at s and lay it at s with the place skill given (re-grasp on a
+      miss); a pick the wall blocks takes a way out of the wall
+    params: {place: {pick_place: {skip_if_aligned: true}}}
     tree:
       selector:
         name: pick
@@ -75,7 +87,7 @@ subtrees:
           - retry:
               name: re-grasp
               num_failures: 3
-              child: {pick_place: {skip_if_aligned: true}}
+              child: $place
           - wall_escape: {}
 
   press_and_verify:
@@ -138,13 +150,15 @@ subtrees:
           - local_recovery: {}
 
   place_point:
-    doc: look, pick the gasket at s (re-grasp on a miss), lay it in the channel at s, seat it
+    doc: look, pick the gasket at s (re-grasp on a miss), lay it in the channel at s and press
+      it there before the jaws lift (a rope released at the mouth can spring off it and lie
+      along the wall, where no pick reaches it), seat it
     tree:
       sequence:
         name: place point
         children:
           - look: {}
-          - pick: {}
+          - pick: {place: {place_press: {skip_if_aligned: true, low_carry: false}}}
           - seat_point: {}
 
   lay_point:

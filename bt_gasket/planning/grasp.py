@@ -20,7 +20,7 @@ from bt_gasket.geometry.paths import Polyline
 
 PICK_SHIFT_STEP = 0.005  # m along the gasket between the picks tried
 PICK_OFFSETS = 7  # tool offsets across the rope tried at each, nearest the rope first
-ROPE_CLEARANCE = 0.002  # m the open jaw keeps from the rope when offset across it
+ROPE_CLEARANCE = 0.002  # m the open jaw keeps from the rope when offset across it (default)
 # m along the gasket from a stretch on the channel body within which a rope beside the body
 # may stand in the air: levered over the body's outer edge by a seated stretch, a rope as
 # stiff as the gasket (EI about 1.4e-3 N m^2) droops only about 15 mm over a 115 mm
@@ -51,6 +51,7 @@ class Gripper:
     # jaw yaws tried, rad from across the rope, in order: a rope meeting the wall at an angle
     # is often clear when the pads turn to lie along the wall
     yaw_offsets: tuple[float, ...] = (0.0,)
+    rope_clearance: float = ROPE_CLEARANCE  # open jaw to rope surface, offset across it
 
 
 MAX_YAW_OFFSET = math.radians(60)  # past this the rope, seen along the closing axis, is too wide
@@ -161,8 +162,8 @@ def find_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, f
             along = np.array([c * tangent[0] - si * tangent[1], si * tangent[0] + c * tangent[1]])
             across = np.array([-along[1], along[0]])
             # the rope's width along the closing axis grows as the jaws turn from across it
-            max_off = max(gripper.jaw_opening / 2 - gripper.rope_radius / c - ROPE_CLEARANCE,
-                          0.0)
+            max_off = max(gripper.jaw_opening / 2 - gripper.rope_radius / c
+                          - gripper.rope_clearance, 0.0)
             offsets = sorted(np.linspace(-max_off, max_off, PICK_OFFSETS), key=abs)
             for off in offsets:
                 centre = xy + off * across
