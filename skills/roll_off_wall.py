@@ -35,7 +35,8 @@ DWELL_SPEED = 0.002  # m/s: the drag's last millimetres
 
 class RollOffWallParams(pick_place.PickPlaceParams):
     distance: float = Field(0.04, gt=0, le=0.08, description="m the jaws drag away from the "
-                            "wall (the rope, rolling under them, moves about a third of it)")
+                            "wall (the rope rolls under them and moves a fraction of it: on "
+                            "the twin's straight wall scene 9 mm of 40)")
     down_force: float = Field(10.0, gt=0, le=30.0, description="N: the press that feels "
                               "the rope's top; the drag holds the height where it was felt")
     squeeze: float = Field(0.001, ge=0, le=0.004, description="m: the drag runs this far "
@@ -51,7 +52,8 @@ class RollOffWallParams(pick_place.PickPlaceParams):
     feel_depth: float = Field(0.006, gt=0, le=0.013, description="m below that top the "
                               "feel may go before it counts as no rope there")
     dwell: float = Field(0.004, ge=0, le=0.02, description="m of the drag's end covered at a "
-                         "crawl (2 mm/s), so the rope stops rolling before the jaws lift")
+                         "crawl (2 mm/s) before the jaws lift (on the twin's wall scenes the "
+                         "rope has left the tips by then; 0: none)")
 
 
 class RollOffWall(pick_place.PickPlace):
@@ -93,7 +95,7 @@ class RollOffWall(pick_place.PickPlace):
         self._stage = "drag"
         stop = end - p.dwell * (end - start) / max(float(np.linalg.norm(end - start)), 1e-9)
         yield MoveTo(Pose(float(stop[0]), float(stop[1]), z, yaw), p.drag_speed)
-        if p.dwell > 0:  # a rolling rope under a crawling tool comes to rest with it
+        if p.dwell > 0:  # a rope still under the tips comes to rest with them
             yield MoveTo(Pose(float(end[0]), float(end[1]), z, yaw), DWELL_SPEED)
         yield MoveTo(Pose(float(end[0]), float(end[1]), z + p.height, yaw), speeds.NEAR)
         self._stage = "done"

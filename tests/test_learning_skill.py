@@ -191,7 +191,8 @@ def test_the_fallback_tree_hands_a_stalled_policy_over_to_binary_plus(tmp_path: 
     assert 3.0 <= t_stall <= 6.0  # about 3 s after the policy started, not at max_time
     assert 3 <= wander.calls <= 8
     after = [c[0] for c in changes if c[2] >= t_stall and c[1] == "RUNNING"]
-    assert "Binary+ from what is seated" in after and "pick_place" in after
+    assert "Binary+ from what is seated" in after
+    assert "place_press" in after  # the pick subtree of place_point (trees/common.yaml)
     plan = py_trees.blackboard.Blackboard.storage.get(bb.PLAN)
     assert plan is not None and plan.strategy == "binary_plus"  # the fallback planned
     assert result.status != "SUCCESS"  # 25 s cannot finish the insertion
