@@ -48,6 +48,7 @@ class FailureCode(StrEnum):
     BAD_IMAGE = "bad_image"
     CHANNEL_NOT_FOUND = "channel_not_found"
     CHANNEL_OUT_OF_VIEW = "channel_out_of_view"
+    CHANNEL_AMBIGUOUS = "channel_ambiguous"  # a nearly symmetric channel fits both ways round
     GASKET_NOT_FOUND = "gasket_not_found"
     GASKET_OCCLUDED = "gasket_occluded"
     GASKET_CROSSING = "gasket_crossing"

@@ -96,6 +96,53 @@ def test_a_nearly_symmetric_s_bend_is_not_fitted_half_turned() -> None:
     registry._reset()
 
 
+def test_a_photo_like_s_bend_is_fitted_the_right_way_round() -> None:
+    """Blurred, noisy, warm, vignetted, 80 % size and JPEG 40: on the mask the two half
+    turns' difference (one to two pixels at each end) drowned, and 16 of 40 such frames of
+    twin seeds 0-7 were fitted half turned (3.5 mm, 180 degrees off). The grey levels where
+    the turns differ decide it; here three draws of seeds 0, 2 and 4 (each was wrong before)."""
+    from bt_gasket.bench.perception import photo_like
+
+    path = str(Path(__file__).resolve().parent.parent / "examples" / "my_channel.yaml")
+    kind = registry.get(path).kind
+    for seed in (0, 2, 4):
+        with MujocoBackend(path, seed=seed, settle=False) as twin:
+            frame, truth = twin.capture("overhead"), twin.truth()
+        for draw in range(3):
+            result = perceive_scene(photo_like(frame, np.random.default_rng(1000 * seed + draw)),
+                                    what="channel")
+            assert result.errors == (), (seed, draw)
+            est = result.channel.estimate
+            assert est.kind == kind
+            assert math.hypot(est.pose.x - truth.pose.x, est.pose.y - truth.pose.y) < 0.0015
+            assert math.degrees(abs(math.remainder(est.pose.yaw - truth.pose.yaw,
+                                                   2 * math.pi))) < 1
+    registry._reset()
+
+
+def test_a_half_turned_symmetric_shape_is_the_same_channel() -> None:
+    """A rounded rectangle turned half round about its middle covers the same ground, so the
+    bench scores it against the nearer of the two poses; the S-bend turned half round is
+    3.3 mm off at its ends and is scored against its own pose only."""
+    from bt_gasket.bench.perception import pose_error
+    from bt_gasket.geometry import Pose2D
+
+    root = Path(__file__).resolve().parent.parent / "examples"
+    truth = Pose2D(0.02, -0.03, 0.4)
+    rect = template_of(registry.get(str(root / "rounded_rectangle.yaml")).kind)
+    s_bend = template_of(registry.get(str(root / "my_channel.yaml")).kind)
+    assert rect.half_turn_symmetric and not s_bend.half_turn_symmetric
+    turned = rect.half_turned(truth)
+    outline = rect.rings(truth)[0]
+    moved = rect.rings(turned)[0]
+    gap = np.min(np.linalg.norm(moved[:, None] - outline[None], axis=2), axis=1)
+    assert gap.max() < 0.002  # the same ground, to the outline's sampling
+    assert pose_error(rect, turned, truth) == pytest.approx((0.0, 0.0), abs=1e-6)
+    _, yaw = pose_error(s_bend, s_bend.half_turned(truth), truth)
+    assert yaw == pytest.approx(180.0, abs=1e-6)
+    registry._reset()
+
+
 def test_a_nearly_square_footprint_is_turned_wider_than_its_box() -> None:
     """A near-equilateral triangle's footprint box is nearly square (214 x 208 mm), so the
     observed box may lie along another side than the template's: the box's quarter turns

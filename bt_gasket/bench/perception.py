@@ -470,11 +470,8 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
         row["kind_ok"] = est.kind == scene.kind
         row["position_mm"], row["yaw_deg"] = math.inf, math.inf
         if row["kind_ok"]:
-            period = math.pi if template_of(scene.kind).half_turn_symmetric else 2 * math.pi
-            row["position_mm"] = 1000 * math.hypot(est.pose.x - scene.pose.x,
-                                                   est.pose.y - scene.pose.y)
-            row["yaw_deg"] = math.degrees(abs(math.remainder(est.pose.yaw - scene.pose.yaw,
-                                                             period)))
+            row["position_mm"], row["yaw_deg"] = pose_error(template_of(scene.kind),
+                                                            est.pose, scene.pose)
             line = truth_ch.sample(800, scene.pose)
             if truth_ch.closed:
                 line = np.vstack([line, line[:1]])
@@ -495,6 +492,22 @@ def _score(scene: Scene, frame: Frame, result: Any) -> dict[str, Any]:
         row["gasket_wrong"] = bool(d.mean() > WRONG_GASKET_MM or end > WRONG_END_MM)
         row["gasket_length_ratio"] = g.length / (truth_ch.gasket_length or GasketSpec().length)
     return row
+
+
+def pose_error(template: Any, estimate: Any, truth: Pose2D) -> tuple[float, float]:
+    """Position (mm) and yaw (deg) error of an estimated channel pose.
+
+    A shape that a half turn about its footprint's centre maps onto itself (a straight bar, a
+    rounded rectangle) is the same channel at the truth's pose and at its half turn, since the
+    body, groove and rim are offsets of the same centreline; the estimate is compared with
+    the nearer of the two. A merely nearly symmetric shape (the S-bend) is not: turned half
+    round, its ends are 3.3 mm off, so it is compared with the truth alone.
+    """
+    poses = [truth, template.half_turned(truth)] if template.half_turn_symmetric else [truth]
+    errors = [(1000 * math.hypot(estimate.x - p.x, estimate.y - p.y),
+               math.degrees(abs(math.remainder(estimate.yaw - p.yaw, 2 * math.pi))))
+              for p in poses]
+    return min(errors)
 
 
 def _r(x: float) -> float:

@@ -36,6 +36,7 @@ from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import (
     BadImage,
     CameraMismatch,
+    ChannelAmbiguous,
     ChannelNotFound,
     ChannelOutOfView,
 )
@@ -47,13 +48,14 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
-from bt_gasket.perception.selfcheck import ChannelFit, channel_fit
+from bt_gasket.perception.selfcheck import ChannelFit, channel_fit, table_contrast
 from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
 NEAR_SQUARE = 0.9  # footprint width / length above which every 15 degrees is tried
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
+HALF_TURN_MARGIN = 0.1  # the worse half turn's residual must exceed the better's by this share
 # a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
 # no template is that channel seen through a wrong camera model, not a channel unknown
 SCALED = 0.05
@@ -193,8 +195,6 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                     score, pose = s, fitted
                 if score >= ACCEPT_SCORE and not template.half_turn_near:
                     break
-            if template.half_turn_near and len(fits) == 2:
-                score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
             # maybe the box lies along another side: turn wider. A nearly square footprint
             # (a near-equilateral triangle) also fits a third of a turn out at 0.87
             if score < ACCEPT_SCORE or template.width > NEAR_SQUARE * template.length:
@@ -232,6 +232,8 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     observed, known = _observation(cand, seg, grow)
     for margin in (5, 2):  # coarse, then tight: a touching object's edge pixels go too
         pose = robust_refine(template, pose, camera, observed, known, cand.roi, margin)
+    if template.half_turn_near:
+        pose = which_way_round(template, pose, camera, image, seg, observed, known, cand.roi)
     pose = canonical_pose(template, pose)
     # the gasket and occluders are unknown; the thin band of blended pixels along the body's
     # edge (neither table nor dark) is where the edge is, so an opening keeps it in
@@ -264,24 +266,54 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     return ChannelDetection(estimate, template, pose, cand, tried, skel_px, fit)
 
 
-def _where_they_differ(template: Template, fits: list[tuple[float, Pose2D]],
-                       camera: CameraModel, observed: np.ndarray, known: np.ndarray,
-                       roi: Roi) -> tuple[float, Pose2D]:
-    """Of two fits a half turn apart, the one the image agrees with where they differ.
+def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image: np.ndarray,
+                    seg: Segmentation, observed: np.ndarray, known: np.ndarray,
+                    roi: Roi) -> Pose2D:
+    """Of the fit and its half turn (refined the same way), the one the image's grey levels
+    agree with where they differ.
 
-    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by a few mm)
-    fits both ways with overlaps within noise (0.890 against 0.888), and the wrong way is
-    about 4 mm off; the pixels where the two silhouettes differ are the only ones that tell.
+    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by 6.6 mm)
+    fits both ways with overlaps within noise (0.890 against 0.888); the wrong way is about
+    3.5 mm off, one to two pixels at each end and along the bends' flanks. Thresholded, those
+    pixels are the blended edge itself, and a blurred, JPEG-compressed photo moves them by as
+    much, so the vote on the mask was wrong in 16 of 40 photo-like frames. The grey levels
+    keep the sub-pixel edge: each fit, rendered antialiased and blurred as the image, is
+    compared with each pixel's colour distance from the table (the self-check's observation)
+    over the band where the fits differ, as a least-squares fit of gain and offset; the same
+    pixels, the same noise, for both, so only the shape tells. A margin below `HALF_TURN_MARGIN`
+    is no evidence either way: refused. The search's overlaps cannot decide it: under the
+    photo-like degradation the wider rotation search's best overlap was the wrong way round.
     """
-    masks = [template.render(p, camera, roi.shape, roi.offset) > 0 for _, p in fits]
-    # the pixel each side of the observed outline is the body's blended edge, where both
-    # fits differ by a sliver all along the sides; only pixels off it say which end is where
-    dark = observed.astype(np.uint8)
-    edge = cv2.dilate(dark, np.ones((3, 3), np.uint8)) > cv2.erode(dark, np.ones((3, 3),
-                                                                                  np.uint8))
-    differ = (masks[0] != masks[1]) & known & ~edge
-    votes = [np.count_nonzero(differ & (m == observed)) for m in masks]
-    return fits[int(np.argmax(votes))]
+    other = refine(template, template.half_turned(pose), camera, observed, known, roi)
+    for margin in (5, 2):
+        other = robust_refine(template, other, camera, observed, known, roi, margin)
+    fits = [pose, other]
+    unknown = roi.crop(seg.gasket | seg.other)
+    table = roi.crop(seg.table) & ~unknown
+    if np.count_nonzero(table) < 20:
+        raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
+                               "and no table around it is in view to tell which")
+    soft = table_contrast(roi.crop(image), table)
+    renders = [template.render(p, camera, roi.shape, roi.offset, antialias=True) for p in fits]
+    differ = (renders[0] > 127) != (renders[1] > 127)
+    band = cv2.dilate(differ.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    band &= cv2.dilate(unknown.astype(np.uint8), np.ones((7, 7), np.uint8)) == 0
+    o = soft[band].astype(float)
+    if len(o) < 20:
+        raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
+                               "and nothing in view tells which: too little of it is visible")
+    residuals = []
+    for r in renders:
+        x = cv2.GaussianBlur(r.astype(np.float32) / 255.0, (5, 5), 0)[band].astype(float)
+        design = np.column_stack([x, np.ones_like(x)])
+        coef, *_ = np.linalg.lstsq(design, o, rcond=None)
+        residuals.append(float(np.sum((o - design @ coef) ** 2)))
+    worse, better = max(residuals), min(residuals)
+    if worse <= (1 + HALF_TURN_MARGIN) * better:
+        raise ChannelAmbiguous(
+            f"the {template.kind} channel fits its image both ways round (its two ends differ "
+            f"by a few mm; residuals {better:.1f} and {worse:.1f}): take a sharper image")
+    return fits[int(np.argmin(residuals))]
 
 
 def _observation(cand: Candidate, seg: Segmentation,
@@ -336,11 +368,14 @@ def perceive_channel(frame: Frame, **options: object) -> ChannelEstimate:
 
 
 def canonical_pose(template: Template, pose: Pose2D) -> Pose2D:
-    """For a shape that looks the same turned half way, the yaw in (-90, 90] degrees."""
+    """For a shape that looks the same turned half way, the yaw in (-90, 90] degrees.
+
+    The half turn is about the footprint's centre, the point the shape is symmetric about
+    (a straight bar's origin; a rounded rectangle's middle, not its first corner).
+    """
     yaw = wrap_angle(pose.yaw)
     if template.half_turn_symmetric and not (-math.pi / 2 < yaw <= math.pi / 2):
-        yaw = wrap_angle(yaw + math.pi)
-        # a half turn about the pose origin maps the symmetric shape onto itself
+        return template.half_turned(pose)
     return Pose2D(pose.x, pose.y, yaw)
 
 

@@ -27,6 +27,12 @@ class ChannelOutOfView(PerceptionFailure):
     code = "channel_out_of_view"
 
 
+class ChannelAmbiguous(PerceptionFailure):
+    """A nearly symmetric channel fits its image both ways round and the image cannot tell."""
+
+    code = "channel_ambiguous"
+
+
 class CameraMismatch(PerceptionFailure):
     """The channel seen through the camera model is not its definition's size or shape."""
 

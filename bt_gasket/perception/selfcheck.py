@@ -29,7 +29,7 @@ from bt_gasket.perception.alignment import Roi
 from bt_gasket.perception.templates import Template
 
 __all__ = ["LENGTH_TOLERANCE", "SHEAR_TOLERANCE_DEG", "WIDTH_TOLERANCE", "ChannelFit",
-           "channel_fit"]
+           "channel_fit", "table_contrast"]
 
 # Twin renders with the right model measure the body about a pixel narrower on each side than
 # its definition (-0.5 to -1.1 % along the footprint, -1 to -4 % across a 68 mm straight body):
@@ -78,6 +78,19 @@ class ChannelFit:
                 f"{self.angle_deg:+.2f} deg ({angle})")
 
 
+def table_contrast(crop: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Each pixel's colour distance from the table's median colour, blurred, scaled to 0-1.
+
+    A blend of body and table lies between in proportion, whatever the body's colour (black,
+    grey, or shaded walls), so an edge sits at the middle of its step, to a fraction of a
+    pixel; `table` (bool, the crop's sure table pixels) must hold a few.
+    """
+    blurred = cv2.GaussianBlur(crop, (5, 5), 0).astype(np.float32)
+    reference = np.median(blurred[table][::7], axis=0)  # every 7th: the same median, cheaper
+    out = np.linalg.norm(blurred - reference, axis=2).astype(np.float32)
+    return out / max(float(out.max()), 1.0)  # ECC ignores the scale; kept for range
+
+
 def channel_fit(template: Template, pose: Pose2D, camera: CameraModel, image: np.ndarray,
                 table_mask: np.ndarray, unknown: np.ndarray, roi: Roi) -> ChannelFit:
     """The residuals of an affine ECC fit of the rendered template to the image's brightness.
@@ -97,13 +110,10 @@ def channel_fit(template: Template, pose: Pose2D, camera: CameraModel, image: np
     rendered_f = cv2.GaussianBlur(rendered.astype(np.float32) / 255.0, (5, 5), 0)
     # how far each pixel's colour is from the table's: a blend of body and table lies
     # between in proportion, whatever the body's colour (black, grey, or shaded walls)
-    crop = cv2.GaussianBlur(roi.crop(image), (5, 5), 0).astype(np.float32)
     table = roi.crop(table_mask) & (unknown == 0)
     if np.count_nonzero(table) < 20:
         return ChannelFit(0.0, 0.0, 0.0, length_tol, width_tol, converged=False)
-    reference = np.median(crop[table][::7], axis=0)  # every 7th: the same median, cheaper
-    observed_f = np.linalg.norm(crop - reference, axis=2).astype(np.float32)
-    observed_f /= max(float(observed_f.max()), 1.0)  # ECC ignores the scale; kept for range
+    observed_f = table_contrast(roi.crop(image), table)
     # unknown pixels and a margin around them: their blur reaches into the known ones
     margin = 1 - cv2.dilate(unknown.astype(np.uint8), np.ones((7, 7), np.uint8))
     outline = cv2.morphologyEx((rendered > 127).astype(np.uint8), cv2.MORPH_GRADIENT,

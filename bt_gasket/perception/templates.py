@@ -17,6 +17,7 @@ import numpy as np
 
 from bt_gasket.geometry import CHANNEL_KINDS, ChannelDef, Pose2D, channel_def, channel_registry
 from bt_gasket.geometry.camera import CameraModel
+from bt_gasket.geometry.frames import wrap_angle
 
 SHIFT = 4  # fixed-point bits for sub-pixel polygon drawing
 
@@ -99,7 +100,7 @@ class Template:
     width: float  # short side, m
     axis: float  # direction of the long side in the channel frame, rad
     centre: tuple[float, float]  # box centre in the channel frame, m
-    half_turn_symmetric: bool  # the same shape after a 180 degree turn (straight)
+    half_turn_symmetric: bool  # the same shape after a half turn about `centre` (straight)
     local_rings: tuple[np.ndarray, ...]  # the footprint outline in the channel frame
     top_area: float  # footprint area, m^2
     # nearly so, about its box centre (an S-bend with ends a few mm apart in length): both
@@ -118,6 +119,13 @@ class Template:
         """The footprint outline rings in the world at pose."""
         return [pose.apply(r) for r in self.local_rings]
 
+    def half_turned(self, pose: Pose2D) -> Pose2D:
+        """The pose turned half round about the footprint box's centre (the point about which
+        a nearly half-turn symmetric shape nearly maps onto itself)."""
+        centre = pose.apply(np.array([self.centre]))[0]
+        return Pose2D(float(2 * centre[0] - pose.x), float(2 * centre[1] - pose.y),
+                      wrap_angle(pose.yaw + math.pi))
+
     def render(self, pose: Pose2D, camera: CameraModel, shape: tuple[int, int],
                offset: tuple[float, float] = (0.0, 0.0), antialias: bool = False,
                prism: bool = True) -> np.ndarray:
@@ -131,6 +139,7 @@ class Template:
 
 
 NEAR_HALF_TURN_M = 0.02  # a half turn about the box centre moves no centreline point further
+SYMMETRIC_M = 1e-3  # nor this far: the same shape (a half turn maps it onto itself)
 
 
 def make_template(channel: ChannelDef) -> Template:
@@ -139,10 +148,10 @@ def make_template(channel: ChannelDef) -> Template:
     outer = rings[0].astype(np.float32)
     (cx, cy), (w, h), angle = cv2.minAreaRect(outer)
     axis = math.radians(angle) if w >= h else math.radians(angle + 90.0)
+    # a half turn about the footprint box's centre: a shape that maps onto itself (a straight
+    # bar, a rounded rectangle) is the same channel either way round; one that nearly does
+    # (an S-bend with ends a few mm apart) must be told apart by its small differences
     centreline = channel.polyline()
-    turned = -centreline
-    dists = np.min(np.linalg.norm(turned[:, None, :] - _densify(centreline)[None], axis=2),
-                   axis=1)
     about_centre = 2 * np.array([cx, cy]) - centreline
     near = np.min(np.linalg.norm(about_centre[:, None, :] - _densify(centreline)[None], axis=2),
                   axis=1)
@@ -152,8 +161,8 @@ def make_template(channel: ChannelDef) -> Template:
         width=float(min(w, h)),
         axis=axis,
         centre=(float(cx), float(cy)),
-        half_turn_symmetric=bool(dists.max() < 1e-3),
-        half_turn_near=bool(dists.max() >= 1e-3 and near.max() < NEAR_HALF_TURN_M),
+        half_turn_symmetric=bool(near.max() < SYMMETRIC_M),
+        half_turn_near=bool(SYMMETRIC_M <= near.max() < NEAR_HALF_TURN_M),
         local_rings=rings,
         top_area=float(abs(cv2.contourArea(outer))
                        - sum(abs(cv2.contourArea(r.astype(np.float32))) for r in rings[1:])),
