@@ -87,12 +87,12 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         blocker = _occluder(parts, seg, frame.in_view)
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
                              "of it")
-    mask = parts[0]
+    mpp = pixel_scale(camera)
+    diameter_px = spec.diameter / mpp
+    mask = with_shaded_flank(parts[0], seg, diameter_px)
     out_of_view = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
     if out_of_view and min_visible >= MIN_VISIBLE:
         raise GasketOutOfView("the gasket runs out of the image; it cannot be seen end to end")
-    mpp = pixel_scale(camera)
-    diameter_px = spec.diameter / mpp
     rows, cols = np.nonzero(mask)
     y0, x0 = max(int(rows.min()) - 3, 0), max(int(cols.min()) - 3, 0)
     crop = mask[y0:int(rows.max()) + 4, x0:int(cols.max()) + 4]
@@ -144,6 +144,30 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         GasketEstimate(centreline=world, endpoints=np.vstack([world[0], world[-1]]),
                        length=length),
         path_px, mask, out_of_view)
+
+
+NARROW = 0.7  # a white region narrower than this share of the rope's width is half shaded
+
+
+def with_shaded_flank(mask: np.ndarray, seg: Segmentation, diameter_px: float) -> np.ndarray:
+    """The rope's region with its shaded flank, when a low side light has left only the lit
+    half white.
+
+    Under a low sun from one side the rope's far flank falls to grey; the frame's brightness
+    split can put it below the rope's class (a trapezoid scene's white region was 4.5 px wide
+    against the rope's 8), and the centreline then runs along the lit half, 3 mm off. The
+    mean width of the white region (its area over its skeleton's length) says so; the grey
+    pixels within the missing width of it are then the rope's too. A region as wide as the
+    rope is returned as it is, so an object beside a fully lit rope is never taken in.
+    """
+    length = max(int(np.count_nonzero(sk.skeletonize(mask))), 1)
+    width = np.count_nonzero(mask) / length
+    if width >= NARROW * diameter_px:
+        return mask
+    reach = max(1, round(diameter_px - width))
+    near = cv2.dilate(mask.astype(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))) > 0
+    return mask | (seg.other & near)
 
 
 def gasket_for(channel: ChannelEstimate | None) -> GasketSpec:

@@ -58,7 +58,11 @@ def landmark_residuals(seg: Segmentation, camera: CameraModel) -> list[LandmarkR
         return []
     marks = np.atleast_2d(np.asarray(camera.landmarks, float))
     mpp = camera.metres_per_pixel
-    coloured = seg.other.astype(np.uint8)
+    # the one-pixel band of blended pixels along a rope or body edge is "other" too, and a
+    # rope lying against a mark joined it to the disc, so the blob was no disc (a matching
+    # camera refused): an opening cuts such slivers off and leaves the disc
+    coloured = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                                np.ones((3, 3), np.uint8))
     covered = seg.channel | seg.gasket
     h, w = coloured.shape
     out = []

@@ -177,30 +177,71 @@ def order_loop(skel: np.ndarray, start: tuple[int, int], toward: tuple[int, int]
 
 def extend_to_mask(path: np.ndarray, mask: np.ndarray, lookback: int = 6,
                    retract: float = 0.0) -> np.ndarray:
-    """Extend both ends of an ordered (N,2) row, col path along its end tangents to the mask edge.
+    """Extend both ends of an ordered (N,2) row, col path to the mask's tip, along its middle.
 
-    Thinning stops a rope's skeleton short of each tip; this restores it. A rope's silhouette
-    ends one radius past its last centreline point (the rounded cap), so pass `retract` = the
-    radius in pixels to stop there.
+    Thinning stops a rope's skeleton short of each tip; this restores it. A straight step
+    along the end tangent is not enough: on a band lying near 45 degrees the thinning ate
+    26 px of a flat-cut end, and a tangent a few degrees out left the band through its side
+    14 px (17 mm) before the tip. So each half-pixel step is re-centred across the band
+    (the middle of the mask's run along the normal) and the direction follows the steps,
+    until the run narrows to 0.6 of its width (a tip cut at a slant would pull the middle
+    sideways along the cut).
+    A rope's silhouette ends one radius past its last centreline point (the rounded cap),
+    so pass `retract` = the radius in pixels to stop there.
     """
     if len(path) < lookback + 1:
         return path.astype(float)
     pts = path.astype(float)
     h, w = mask.shape
 
+    def inside(q: np.ndarray) -> bool:
+        r, c = round(float(q[0])), round(float(q[1]))
+        return 0 <= r < h and 0 <= c < w and bool(mask[r, c])
+
+    def half_run(q: np.ndarray, n: np.ndarray, reach: float) -> float:
+        t = 0.0
+        while t < reach and inside(q + (t + 0.5) * n):
+            t += 0.5
+        return t
+
     def grow(end: np.ndarray, before: np.ndarray) -> np.ndarray:
+        """The traced points past `end`, a pixel apart (one jump would be bent back by the
+        path's smoothing), the last one `retract` short of the tip."""
         d = end - before
         d /= np.linalg.norm(d) + 1e-12
+        reach = float(np.linalg.norm(end - before)) + 10.0  # wider than any rope here
         p = end.copy()
-        for _ in range(200):
+        trace = [p]
+        width: float | None = None
+        for _ in range(400):
             q = p + 0.5 * d
-            r, c = round(float(q[0])), round(float(q[1]))
-            if not (0 <= r < h and 0 <= c < w) or not mask[r, c]:
+            if not inside(q):
                 break
+            n = np.array([-d[1], d[0]])
+            right, left = half_run(q, n, reach), half_run(q, -n, reach)
+            if width is None:
+                width = right + left
+            elif right + left < 0.6 * width:
+                break  # the band narrows: the tip, crossed at a slant (do not slide along it)
+            q = q + 0.5 * (right - left) * n
+            step = q - p
+            if float(np.linalg.norm(step)) < 1e-9:
+                break
+            d = 0.7 * d + 0.3 * step / float(np.linalg.norm(step))
+            d /= float(np.linalg.norm(d))
             p = q
-        travelled = float(np.linalg.norm(p - end))
-        return end + d * max(travelled - retract, 0.0)
+            trace.append(p)
+        line = np.array(trace)
+        along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0),
+                                                                axis=1))])
+        stop = max(float(along[-1]) - retract, 0.0)
+        if stop < 1.0:
+            return np.empty((0, 2))
+        keep = np.arange(1.0, stop, 1.0)
+        marks = np.append(keep, stop) if not len(keep) or keep[-1] < stop else keep
+        return np.column_stack([np.interp(marks, along, line[:, 0]),
+                                np.interp(marks, along, line[:, 1])])
 
     head = grow(pts[0], pts[min(lookback, len(pts) - 1)])
     tail = grow(pts[-1], pts[max(-lookback - 1, -len(pts))])
-    return np.vstack([head, pts, tail])
+    return np.vstack([head[::-1], pts, tail])
