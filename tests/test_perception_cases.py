@@ -3,15 +3,20 @@
 Twin scenes the fifth-stop bench got wrong (its held-out seeds, now development cases):
 under a low side light the rope's white region was only its lit half, so the gasket ran
 3.07 mm off; from a raised camera with its own model one rope end was traced 17 mm short;
-and a rope lying against a landmark disc joined it to the rope's blended edge pixels, so a
-matching camera was refused as moved.
+a rope lying against a landmark disc joined it to the rope's blended edge pixels, so a
+matching camera was refused as moved; the generated triangle of `--seed 1000` in blue was
+fitted a third of a turn out (refused as a camera mismatch), and its rope ending beside a
+disc was refused as hidden.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from bt_gasket.bench import perception as bench
+from bt_gasket.geometry import channel_registry as registry
+from bt_gasket.geometry.channel_files import random_channel
 from bt_gasket.perception import perceive_scene
 
 pytestmark = pytest.mark.twin
@@ -53,3 +58,34 @@ def test_a_rope_against_a_landmark_does_not_move_the_camera(scenes, move: str) -
     assert row["position_mm"] < 3.0 and row["yaw_deg"] < 1.0
     stale = perceive_scene(scene.moved(move, False))
     assert stale.error is not None and stale.error.code == "camera_mismatch"
+
+
+@pytest.fixture(scope="module")
+def triangle() -> dict[int, bench.Scene]:
+    """The bench's generated shapes of --seed 1000, all registered; the triangle's scenes."""
+    registry._reset()
+    rng = np.random.default_rng(1000 + 18)
+    for name, closed, sides in bench.SHAPES:
+        registry.register(random_channel(rng, name, closed, sides))
+    yield {seed: bench.Scene("gen_tri", seed, bench._render("gen_tri", seed))
+           for seed in (201000, 201001)}
+    registry._reset()
+
+
+def test_a_coloured_near_equilateral_triangle_is_not_fitted_a_third_out(triangle) -> None:
+    scene = triangle[201001]
+    frame = scene.variant("coloured")
+    result = perceive_scene(frame)
+    assert result.errors == ()
+    row = bench._score(scene, frame, result)
+    assert row["kind_ok"] and row["position_mm"] < 1.5 and row["yaw_deg"] < 0.5, row
+
+
+@pytest.mark.parametrize("move", ["raised", "shifted"])
+def test_a_rope_end_beside_a_landmark_is_not_hidden(triangle, move: str) -> None:
+    scene = triangle[201000]
+    frame = scene.moved(move, True)
+    result = perceive_scene(frame)
+    assert result.errors == ()
+    row = bench._score(scene, frame, result)
+    assert not row["gasket_wrong"] and row["endpoint_mm"] < 5.0, row

@@ -197,8 +197,13 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                     break
             # maybe the box lies along another side: turn wider. A nearly square footprint
             # (a near-equilateral triangle) also fits a third of a turn out at 0.87
-            if score < ACCEPT_SCORE or template.width > NEAR_SQUARE * template.length:
-                for start in rotated_candidates(template, camera, observed, known, roi):
+            square = template.width > NEAR_SQUARE * template.length
+            if score < ACCEPT_SCORE or square:
+                # a near-equilateral triangle nearly fits a third of a turn out either way, so
+                # the two best starts could both be wrong ones (a blue triangle: 0.90 overlap,
+                # 120 degrees out); the best four hold a start near each of its three fits
+                for start in rotated_candidates(template, camera, observed, known, roi,
+                                                keep=4 if square else 2):
                     fitted = refine(template, start, camera, observed, known, roi)
                     s = overlap(template.render(fitted, camera, roi.shape, roi.offset),
                                 observed, known)

@@ -28,6 +28,7 @@ from bt_gasket.perception.errors import (
     GasketOccluded,
     GasketOutOfView,
 )
+from bt_gasket.perception.landmarks import landmark_places
 from bt_gasket.perception.segmentation import (
     Segmentation,
     SegmentationParams,
@@ -221,6 +222,11 @@ def _hidden_end(path_px: np.ndarray, seg: Segmentation, camera: CameraModel,
     suspect = seg.other.copy()
     if channel is not None:
         suspect |= seg.channel & ~_footprint(channel, camera)
+    # a landmark disc is flat on the table: a rope end lying against one is not under it
+    # (a generated triangle's rope ending beside a disc was refused as hidden)
+    marks = landmark_places(camera)
+    if marks is not None:
+        suspect &= ~marks
     h, w = suspect.shape
     radius = max(2.0, diameter_px / 2)
     look = max(3, round(diameter_px))

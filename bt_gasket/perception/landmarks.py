@@ -21,7 +21,7 @@ import numpy as np
 from bt_gasket.geometry.camera import CameraModel
 from bt_gasket.perception.segmentation import Segmentation
 
-__all__ = ["LANDMARK_TOLERANCE_M", "LandmarkResidual", "landmark_residuals"]
+__all__ = ["LANDMARK_TOLERANCE_M", "LandmarkResidual", "landmark_places", "landmark_residuals"]
 
 LANDMARK_TOLERANCE_M = 0.004  # a mark's centre, mapped back to the table, this close
 SEARCH_RADIUS_M = 0.08  # looked for this far around where the model puts it
@@ -49,6 +49,20 @@ class LandmarkResidual:
         if self.error_mm is None:
             return f"{where} is not within {SEARCH_RADIUS_M * 1000:.0f} mm of its place"
         return f"{where} is seen {self.error_mm:.1f} mm from its place"
+
+
+def landmark_places(camera: CameraModel, grow_px: int = 2) -> np.ndarray | None:
+    """Boolean image of the landmark discs where the camera model puts them (grown a little),
+    or None for a camera without landmarks. A mark is flat on the table: nothing lies under it."""
+    if camera.landmarks is None:
+        return None
+    out = np.zeros((camera.height, camera.width), np.uint8)
+    mpp = camera.metres_per_pixel
+    for x, y, diameter in np.atleast_2d(np.asarray(camera.landmarks, float)):
+        u, v = camera.world_to_pixel(np.array([[x, y]]))[0]
+        if math.isfinite(u) and math.isfinite(v):
+            cv2.circle(out, (round(u), round(v)), round(diameter / 2 / mpp) + grow_px, 1, -1)
+    return out.astype(bool)
 
 
 def landmark_residuals(seg: Segmentation, camera: CameraModel) -> list[LandmarkResidual]:
