@@ -26,7 +26,7 @@ pytestmark = pytest.mark.twin
 def scenes() -> dict[str, bench.Scene]:
     return {f"{kind}_{seed}": bench.Scene(kind, seed, bench._render(kind, seed))
             for kind, seed in (("trapezoid", 201006), ("trapezoid", 201005),
-                               ("straight", 1014))}
+                               ("straight", 1014), ("trapezoid", 200001))}
 
 
 def test_a_half_shaded_rope_is_found_along_its_middle(scenes) -> None:
@@ -58,6 +58,23 @@ def test_a_rope_against_a_landmark_does_not_move_the_camera(scenes, move: str) -
     assert row["position_mm"] < 3.0 and row["yaw_deg"] < 1.0
     stale = perceive_scene(scene.moved(move, False))
     assert stale.error is not None and stale.error.code == "camera_mismatch"
+
+
+def test_a_black_box_against_the_body_gives_no_wrong_answer(scenes) -> None:
+    """Dark on dark, 2 mm over the body's edge (beyond the issue): what robust_refine's
+    margins leave of the box pulled the second draw's trapezoid 3.5 mm off; the box's blob
+    is now left out of one more refinement."""
+    scene = scenes["trapezoid_200001"]
+    rng = np.random.default_rng(200001)
+    found = 0
+    for _ in range(3):
+        frame = bench._touching(scene, rng)
+        result = perceive_scene(frame, what="channel")
+        row = bench._score(scene, frame, result)
+        if result.channel is not None:
+            found += 1
+            assert not row["channel_wrong"], row
+    assert found == 3
 
 
 @pytest.fixture(scope="module")

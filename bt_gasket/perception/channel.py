@@ -250,6 +250,7 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     region = cand.roi.crop(cv2.dilate(cand.mask.astype(np.uint8), grow)).astype(bool)
     unknown |= cand.roi.crop(~seg.table) & ~region
     fit = channel_fit(template, pose, camera, image, seg.table, unknown, cand.roi)
+    touching = ""
     if not fit.ok:
         # a dark object pressed against the body also bends the fit: without its blob, the
         # rest of the outline must fit (the channel is then right); a wrong camera model
@@ -258,9 +259,22 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
         if blob is not None:
             fit = channel_fit(template, pose, camera, image, seg.table, unknown | blob,
                               cand.roi)
+            ys, xs = np.nonzero(blob)
+            touching = (f", or a dark object lies against the channel near pixel "
+                        f"({xs.mean() + cand.roi.x0:.0f}, {ys.mean() + cand.roi.y0:.0f}): "
+                        "move it")
     if check_camera and not fit.ok:
         raise CameraMismatch(f"the camera model does not fit this image: recalibrate (the "
-                             f"{template.kind} channel measures {fit.summary()})")
+                             f"{template.kind} channel measures {fit.summary()}){touching}")
+    # what is left of a dark object pressed against the body lies within robust_refine's
+    # margins and still pulls the fit (1.2-3.8 mm, up to 1.4 degrees): without the object's
+    # blob, grown, the rest of the outline decides. Only after the self-check: through a
+    # stale model a bar's overshooting end is such a blob too, and fitted without it the
+    # bar's length no longer showed the camera's move
+    blob = touching_blob(template, pose, camera, observed, cand.roi)
+    if blob is not None:
+        pose = canonical_pose(template, refine(template, pose, camera, observed & ~blob,
+                                               known & ~blob, cand.roi))
     skel_px = None
     if centreline == "skeleton":
         skel_px = template_skeleton(template, pose, camera, cand.roi)
@@ -316,8 +330,9 @@ def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image
     worse, better = max(residuals), min(residuals)
     if worse <= (1 + HALF_TURN_MARGIN) * better:
         raise ChannelAmbiguous(
-            f"the {template.kind} channel fits its image both ways round (its two ends differ "
-            f"by a few mm; residuals {better:.1f} and {worse:.1f}): take a sharper image")
+            f"the {template.kind} channel fits its image both ways round (turned half round it "
+            f"moves a few mm; residuals {better:.1f} and {worse:.1f}): take a sharper image, or "
+            "clear what lies against it")
     return fits[int(np.argmin(residuals))]
 
 
