@@ -120,6 +120,24 @@ def test_a_photo_like_s_bend_is_fitted_the_right_way_round() -> None:
     registry._reset()
 
 
+def test_a_coloured_s_bend_through_jpeg_keeps_its_edge_evidence() -> None:
+    """A blue, red or orange body through JPEG 40: chroma subsampling turns its whole edge
+    into "other" pixels, and masked out as occluders they left 62 of some 4000 pixels where
+    the two half turns differ, and twin seed 12 was fitted half turned. An opening keeps the
+    thin blended band in (as the self-check does); too little evidence is refused."""
+    from bt_gasket.bench import perception as bench
+
+    path = str(Path(__file__).resolve().parent.parent / "examples" / "my_channel.yaml")
+    kind = registry.get(path).kind
+    scene = bench.Scene(kind, 12, bench._render(path, 12))
+    frame = bench._with_image(scene.frame, bench.jpeg(scene.images["coloured"], 40))
+    result = perceive_scene(frame, what="channel")
+    assert result.errors == ()
+    row = bench._score(scene, frame, result)
+    assert not row["channel_wrong"] and row["position_mm"] < 1.0, row
+    registry._reset()
+
+
 def test_a_half_turned_symmetric_shape_is_the_same_channel() -> None:
     """A rounded rectangle turned half round about its middle covers the same ground, so the
     bench scores it against the nearer of the two poses; the S-bend turned half round is

@@ -56,6 +56,8 @@ MIN_SCORE = 0.6  # below this overlap nothing is called a channel
 NEAR_SQUARE = 0.9  # footprint width / length above which every 15 degrees is tried
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
 HALF_TURN_MARGIN = 0.1  # the worse half turn's residual must exceed the better's by this share
+TOUCHED_MARGIN = 0.3  # that share when a dark object lies against the body
+MIN_EVIDENCE = 0.3  # and this share of the pixels where the two differ must be seen
 # a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
 # no template is that channel seen through a wrong camera model, not a channel unknown
 SCALED = 0.05
@@ -307,7 +309,12 @@ def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image
     for margin in (5, 2):
         other = robust_refine(template, other, camera, observed, known, roi, margin)
     fits = [pose, other]
-    unknown = roi.crop(seg.gasket | seg.other)
+    # the rope and objects are unknown; the thin band of blended pixels along the body's
+    # edge ("other" too, and the whole edge of a coloured body through JPEG's chroma
+    # subsampling) is the evidence itself, so an opening keeps it in
+    other = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                             np.ones((5, 5), np.uint8)).astype(bool)
+    unknown = roi.crop(seg.gasket | other)
     table = roi.crop(seg.table) & ~unknown
     if np.count_nonzero(table) < 20:
         raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
@@ -316,11 +323,13 @@ def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image
     renders = [template.render(p, camera, roi.shape, roi.offset, antialias=True) for p in fits]
     differ = (renders[0] > 127) != (renders[1] > 127)
     band = cv2.dilate(differ.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    whole = int(np.count_nonzero(band))
     band &= cv2.dilate(unknown.astype(np.uint8), np.ones((7, 7), np.uint8)) == 0
     o = soft[band].astype(float)
-    if len(o) < 20:
+    if len(o) < max(20, MIN_EVIDENCE * whole):
         raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
-                               "and nothing in view tells which: too little of it is visible")
+                               "and nothing in view tells which: too little of where the two "
+                               "differ is visible")
     residuals = []
     for r in renders:
         x = cv2.GaussianBlur(r.astype(np.float32) / 255.0, (5, 5), 0)[band].astype(float)
@@ -328,7 +337,10 @@ def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image
         coef, *_ = np.linalg.lstsq(design, o, rcond=None)
         residuals.append(float(np.sum((o - design @ coef) ** 2)))
     worse, better = max(residuals), min(residuals)
-    if worse <= (1 + HALF_TURN_MARGIN) * better:
+    # a dark object against the body adds dark pixels neither fit explains to both
+    # residuals (a black box: wrong turns won by 15-21 %), so then more is asked
+    touched = touching_blob(template, pose, camera, observed, roi) is not None
+    if worse <= (1 + (TOUCHED_MARGIN if touched else HALF_TURN_MARGIN)) * better:
         raise ChannelAmbiguous(
             f"the {template.kind} channel fits its image both ways round (turned half round it "
             f"moves a few mm; residuals {better:.1f} and {worse:.1f}): take a sharper image, or "
