@@ -312,9 +312,9 @@ def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image
     # the rope and objects are unknown; the thin band of blended pixels along the body's
     # edge ("other" too, and the whole edge of a coloured body through JPEG's chroma
     # subsampling) is the evidence itself, so an opening keeps it in
-    other = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
-                             np.ones((5, 5), np.uint8)).astype(bool)
-    unknown = roi.crop(seg.gasket | other)
+    objects = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                               np.ones((5, 5), np.uint8)).astype(bool)
+    unknown = roi.crop(seg.gasket | objects)
     table = roi.crop(seg.table) & ~unknown
     if np.count_nonzero(table) < 20:
         raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
