@@ -36,6 +36,7 @@ from bt_gasket.perception.colours import frame_colours
 from bt_gasket.perception.errors import (
     BadImage,
     CameraMismatch,
+    ChannelAmbiguous,
     ChannelNotFound,
     ChannelOutOfView,
 )
@@ -47,13 +48,16 @@ from bt_gasket.perception.segmentation import (
     segment,
     smooth,
 )
-from bt_gasket.perception.selfcheck import ChannelFit, channel_fit
+from bt_gasket.perception.selfcheck import ChannelFit, channel_fit, table_contrast
 from bt_gasket.perception.templates import Template, registered_templates
 
 CentrelineSource = Literal["model", "skeleton"]
 MIN_SCORE = 0.6  # below this overlap nothing is called a channel
 NEAR_SQUARE = 0.9  # footprint width / length above which every 15 degrees is tried
 ACCEPT_SCORE = 0.85  # at or above it the first (nearest-aspect) template is taken
+HALF_TURN_MARGIN = 0.1  # the worse half turn's residual must exceed the better's by this share
+TOUCHED_MARGIN = 0.3  # that share when a dark object lies against the body
+MIN_EVIDENCE = 0.3  # and this share of the pixels where the two differ must be seen
 # a region of a template's aspect (within 5 %) but not its size (more than 5 % off) that fits
 # no template is that channel seen through a wrong camera model, not a channel unknown
 SCALED = 0.05
@@ -193,12 +197,15 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
                     score, pose = s, fitted
                 if score >= ACCEPT_SCORE and not template.half_turn_near:
                     break
-            if template.half_turn_near and len(fits) == 2:
-                score, pose = _where_they_differ(template, fits, camera, observed, known, roi)
             # maybe the box lies along another side: turn wider. A nearly square footprint
             # (a near-equilateral triangle) also fits a third of a turn out at 0.87
-            if score < ACCEPT_SCORE or template.width > NEAR_SQUARE * template.length:
-                for start in rotated_candidates(template, camera, observed, known, roi):
+            square = template.width > NEAR_SQUARE * template.length
+            if score < ACCEPT_SCORE or square:
+                # a near-equilateral triangle nearly fits a third of a turn out either way, so
+                # the two best starts could both be wrong ones (a blue triangle: 0.90 overlap,
+                # 120 degrees out); the best four hold a start near each of its three fits
+                for start in rotated_candidates(template, camera, observed, known, roi,
+                                                keep=4 if square else 2):
                     fitted = refine(template, start, camera, observed, known, roi)
                     s = overlap(template.render(fitted, camera, roi.shape, roi.offset),
                                 observed, known)
@@ -232,6 +239,8 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     observed, known = _observation(cand, seg, grow)
     for margin in (5, 2):  # coarse, then tight: a touching object's edge pixels go too
         pose = robust_refine(template, pose, camera, observed, known, cand.roi, margin)
+    if template.half_turn_near:
+        pose = which_way_round(template, pose, camera, image, seg, observed, known, cand.roi)
     pose = canonical_pose(template, pose)
     # the gasket and occluders are unknown; the thin band of blended pixels along the body's
     # edge (neither table nor dark) is where the edge is, so an opening keeps it in
@@ -243,6 +252,7 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     region = cand.roi.crop(cv2.dilate(cand.mask.astype(np.uint8), grow)).astype(bool)
     unknown |= cand.roi.crop(~seg.table) & ~region
     fit = channel_fit(template, pose, camera, image, seg.table, unknown, cand.roi)
+    touching = ""
     if not fit.ok:
         # a dark object pressed against the body also bends the fit: without its blob, the
         # rest of the outline must fit (the channel is then right); a wrong camera model
@@ -251,9 +261,22 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
         if blob is not None:
             fit = channel_fit(template, pose, camera, image, seg.table, unknown | blob,
                               cand.roi)
+            ys, xs = np.nonzero(blob)
+            touching = (f", or a dark object lies against the channel near pixel "
+                        f"({xs.mean() + cand.roi.x0:.0f}, {ys.mean() + cand.roi.y0:.0f}): "
+                        "move it")
     if check_camera and not fit.ok:
         raise CameraMismatch(f"the camera model does not fit this image: recalibrate (the "
-                             f"{template.kind} channel measures {fit.summary()})")
+                             f"{template.kind} channel measures {fit.summary()}){touching}")
+    # what is left of a dark object pressed against the body lies within robust_refine's
+    # margins and still pulls the fit (1.2-3.8 mm, up to 1.4 degrees): without the object's
+    # blob, grown, the rest of the outline decides. Only after the self-check: through a
+    # stale model a bar's overshooting end is such a blob too, and fitted without it the
+    # bar's length no longer showed the camera's move
+    blob = touching_blob(template, pose, camera, observed, cand.roi)
+    if blob is not None:
+        pose = canonical_pose(template, refine(template, pose, camera, observed & ~blob,
+                                               known & ~blob, cand.roi))
     skel_px = None
     if centreline == "skeleton":
         skel_px = template_skeleton(template, pose, camera, cand.roi)
@@ -264,24 +287,65 @@ def detect_channel(frame: Frame, *, method: Method = "hsv",
     return ChannelDetection(estimate, template, pose, cand, tried, skel_px, fit)
 
 
-def _where_they_differ(template: Template, fits: list[tuple[float, Pose2D]],
-                       camera: CameraModel, observed: np.ndarray, known: np.ndarray,
-                       roi: Roi) -> tuple[float, Pose2D]:
-    """Of two fits a half turn apart, the one the image agrees with where they differ.
+def which_way_round(template: Template, pose: Pose2D, camera: CameraModel, image: np.ndarray,
+                    seg: Segmentation, observed: np.ndarray, known: np.ndarray,
+                    roi: Roi) -> Pose2D:
+    """Of the fit and its half turn (refined the same way), the one the image's grey levels
+    agree with where they differ.
 
-    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by a few mm)
-    fits both ways with overlaps within noise (0.890 against 0.888), and the wrong way is
-    about 4 mm off; the pixels where the two silhouettes differ are the only ones that tell.
+    A nearly half-turn symmetric shape (an S-bend whose two straight ends differ by 6.6 mm)
+    fits both ways with overlaps within noise (0.890 against 0.888); the wrong way is about
+    3.5 mm off, one to two pixels at each end and along the bends' flanks. Thresholded, those
+    pixels are the blended edge itself, and a blurred, JPEG-compressed photo moves them by as
+    much, so the vote on the mask was wrong in 16 of 40 photo-like frames. The grey levels
+    keep the sub-pixel edge: each fit, rendered antialiased and blurred as the image, is
+    compared with each pixel's colour distance from the table (the self-check's observation)
+    over the band where the fits differ, as a least-squares fit of gain and offset; the same
+    pixels, the same noise, for both, so only the shape tells. A margin below `HALF_TURN_MARGIN`
+    is no evidence either way: refused. The search's overlaps cannot decide it: under the
+    photo-like degradation the wider rotation search's best overlap was the wrong way round.
     """
-    masks = [template.render(p, camera, roi.shape, roi.offset) > 0 for _, p in fits]
-    # the pixel each side of the observed outline is the body's blended edge, where both
-    # fits differ by a sliver all along the sides; only pixels off it say which end is where
-    dark = observed.astype(np.uint8)
-    edge = cv2.dilate(dark, np.ones((3, 3), np.uint8)) > cv2.erode(dark, np.ones((3, 3),
-                                                                                  np.uint8))
-    differ = (masks[0] != masks[1]) & known & ~edge
-    votes = [np.count_nonzero(differ & (m == observed)) for m in masks]
-    return fits[int(np.argmax(votes))]
+    other = refine(template, template.half_turned(pose), camera, observed, known, roi)
+    for margin in (5, 2):
+        other = robust_refine(template, other, camera, observed, known, roi, margin)
+    fits = [pose, other]
+    # the rope and objects are unknown; the thin band of blended pixels along the body's
+    # edge ("other" too, and the whole edge of a coloured body through JPEG's chroma
+    # subsampling) is the evidence itself, so an opening keeps it in
+    objects = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                               np.ones((5, 5), np.uint8)).astype(bool)
+    unknown = roi.crop(seg.gasket | objects)
+    table = roi.crop(seg.table) & ~unknown
+    if np.count_nonzero(table) < 20:
+        raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
+                               "and no table around it is in view to tell which")
+    soft = table_contrast(roi.crop(image), table)
+    renders = [template.render(p, camera, roi.shape, roi.offset, antialias=True) for p in fits]
+    differ = (renders[0] > 127) != (renders[1] > 127)
+    band = cv2.dilate(differ.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    whole = int(np.count_nonzero(band))
+    band &= cv2.dilate(unknown.astype(np.uint8), np.ones((7, 7), np.uint8)) == 0
+    o = soft[band].astype(float)
+    if len(o) < max(20, MIN_EVIDENCE * whole):
+        raise ChannelAmbiguous(f"the {template.kind} channel fits its image both ways round "
+                               "and nothing in view tells which: too little of where the two "
+                               "differ is visible")
+    residuals = []
+    for r in renders:
+        x = cv2.GaussianBlur(r.astype(np.float32) / 255.0, (5, 5), 0)[band].astype(float)
+        design = np.column_stack([x, np.ones_like(x)])
+        coef, *_ = np.linalg.lstsq(design, o, rcond=None)
+        residuals.append(float(np.sum((o - design @ coef) ** 2)))
+    worse, better = max(residuals), min(residuals)
+    # a dark object against the body adds dark pixels neither fit explains to both
+    # residuals (a black box: wrong turns won by 15-21 %), so then more is asked
+    touched = touching_blob(template, pose, camera, observed, roi) is not None
+    if worse <= (1 + (TOUCHED_MARGIN if touched else HALF_TURN_MARGIN)) * better:
+        raise ChannelAmbiguous(
+            f"the {template.kind} channel fits its image both ways round (turned half round it "
+            f"moves a few mm; residuals {better:.1f} and {worse:.1f}): take a sharper image, or "
+            "clear what lies against it")
+    return fits[int(np.argmin(residuals))]
 
 
 def _observation(cand: Candidate, seg: Segmentation,
@@ -336,11 +400,14 @@ def perceive_channel(frame: Frame, **options: object) -> ChannelEstimate:
 
 
 def canonical_pose(template: Template, pose: Pose2D) -> Pose2D:
-    """For a shape that looks the same turned half way, the yaw in (-90, 90] degrees."""
+    """For a shape that looks the same turned half way, the yaw in (-90, 90] degrees.
+
+    The half turn is about the footprint's centre, the point the shape is symmetric about
+    (a straight bar's origin; a rounded rectangle's middle, not its first corner).
+    """
     yaw = wrap_angle(pose.yaw)
     if template.half_turn_symmetric and not (-math.pi / 2 < yaw <= math.pi / 2):
-        yaw = wrap_angle(yaw + math.pi)
-        # a half turn about the pose origin maps the symmetric shape onto itself
+        return template.half_turned(pose)
     return Pose2D(pose.x, pose.y, yaw)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from bt_gasket.geometry.camera import CameraModel
 from bt_gasket.perception.segmentation import Segmentation
 
-__all__ = ["LANDMARK_TOLERANCE_M", "LandmarkResidual", "landmark_residuals"]
+__all__ = ["LANDMARK_TOLERANCE_M", "LandmarkResidual", "landmark_places", "landmark_residuals"]
 
 LANDMARK_TOLERANCE_M = 0.004  # a mark's centre, mapped back to the table, this close
 SEARCH_RADIUS_M = 0.08  # looked for this far around where the model puts it
@@ -51,6 +51,20 @@ class LandmarkResidual:
         return f"{where} is seen {self.error_mm:.1f} mm from its place"
 
 
+def landmark_places(camera: CameraModel, grow_px: int = 2) -> np.ndarray | None:
+    """Boolean image of the landmark discs where the camera model puts them (grown a little),
+    or None for a camera without landmarks. A mark is flat on the table: nothing lies under it."""
+    if camera.landmarks is None:
+        return None
+    out = np.zeros((camera.height, camera.width), np.uint8)
+    mpp = camera.metres_per_pixel
+    for x, y, diameter in np.atleast_2d(np.asarray(camera.landmarks, float)):
+        u, v = camera.world_to_pixel(np.array([[x, y]]))[0]
+        if math.isfinite(u) and math.isfinite(v):
+            cv2.circle(out, (round(u), round(v)), round(diameter / 2 / mpp) + grow_px, 1, -1)
+    return out.astype(bool)
+
+
 def landmark_residuals(seg: Segmentation, camera: CameraModel) -> list[LandmarkResidual]:
     """Each landmark of the camera, found as the blob of off-table pixels of its size nearest
     to its projection, and its centre's distance from its place on the table."""
@@ -58,7 +72,11 @@ def landmark_residuals(seg: Segmentation, camera: CameraModel) -> list[LandmarkR
         return []
     marks = np.atleast_2d(np.asarray(camera.landmarks, float))
     mpp = camera.metres_per_pixel
-    coloured = seg.other.astype(np.uint8)
+    # the one-pixel band of blended pixels along a rope or body edge is "other" too, and a
+    # rope lying against a mark joined it to the disc, so the blob was no disc (a matching
+    # camera refused): an opening cuts such slivers off and leaves the disc
+    coloured = cv2.morphologyEx(seg.other.astype(np.uint8), cv2.MORPH_OPEN,
+                                np.ones((3, 3), np.uint8))
     covered = seg.channel | seg.gasket
     h, w = coloured.shape
     out = []
