@@ -33,6 +33,7 @@ from bt_gasket.planning.channel_path import (
     gasket_path,
 )
 from bt_gasket.planning.grasp import (
+    ROPE_CLEARANCE,
     Gripper,
     find_pick,
     jaw_clearance,
@@ -56,8 +57,8 @@ class PickPlaceParams(BaseModel):
                                "48 mm); set, the jaws open only this far to pick")
     pad_thickness: float = Field(0.008, ge=0, description="m: each jaw pad, across the rope")
     wall_margin: float = Field(0.004, ge=0, description="m: extra room kept from the wall")
-    rope_clearance: float = Field(0.002, ge=0, description="m: an open jaw offset across the "
-                                  "rope keeps this far from the rope's surface")
+    rope_clearance: float = Field(ROPE_CLEARANCE, ge=0, description="m: an open jaw offset "
+                                  "across the rope keeps this far from the rope's surface")
     pad_length: float = Field(0.024, gt=0, description="m: each jaw pad, along the rope")
     max_pick_shift: float = Field(0.08, ge=0, description="m: how far along the gasket a pick "
                                   "may move to clear the wall")

@@ -84,14 +84,14 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
     parts = gasket_mask(seg, camera, spec)
     if not parts:
         raise GasketNotFound("no gasket in view: no white region as large as a piece of it")
+    mpp = pixel_scale(camera)
+    diameter_px = spec.diameter / mpp
     if len(parts) > 1 and frame.in_view:
-        parts = _off_the_tool(parts, seg, spec.diameter / pixel_scale(camera))
+        parts = _off_the_tool(parts, seg, diameter_px)
     if len(parts) > 1:
         blocker = _occluder(parts, seg, frame.in_view)
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
                              "of it")
-    mpp = pixel_scale(camera)
-    diameter_px = spec.diameter / mpp
     mask = with_shaded_flank(parts[0], seg, diameter_px)
     out_of_view = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
     if out_of_view and min_visible >= MIN_VISIBLE:
