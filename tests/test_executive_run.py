@@ -3,7 +3,6 @@ exceptions, Ctrl-C, a clean blackboard per run, and the counters."""
 
 from __future__ import annotations
 
-import os
 import signal
 import textwrap
 from typing import ClassVar
@@ -56,7 +55,11 @@ class Broken(py_trees.behaviour.Behaviour):
 
 
 class InterruptingBackend(FakeBackend):
-    """Sends itself SIGINT (a real Ctrl-C) inside the nth advance."""
+    """Raises SIGINT (a real Ctrl-C) in its own thread inside the nth advance.
+
+    `raise_signal` targets the calling thread, so the handler runs before it returns; an
+    `os.kill` of the process may be taken by any other thread that leaves SIGINT unblocked (a
+    library's worker), and under load the main thread then ticks on before it sees it."""
 
     def __init__(self, at: int) -> None:
         super().__init__(summary={"alignment": 0.5})
@@ -65,7 +68,7 @@ class InterruptingBackend(FakeBackend):
     def advance(self, dt: float) -> None:
         super().advance(dt)
         if len(self.advances) == self.at:
-            os.kill(os.getpid(), signal.SIGINT)
+            signal.raise_signal(signal.SIGINT)
 
 
 def tree(yaml_text: str) -> py_trees.behaviour.Behaviour:
