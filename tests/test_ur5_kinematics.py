@@ -73,7 +73,7 @@ def test_a_generic_pose_has_all_eight_solutions() -> None:
 
 
 def test_the_nearest_solution_keeps_whole_turns_of_the_current_joints() -> None:
-    q = [0.4, -1.1, 1.3, -1.7, -1.4, 0.6 + 2 * math.pi]  # wrist 3 wound one turn
+    q = [0.4 - 2 * math.pi, -1.1, 1.3, -1.7, -1.4, 0.6 - 2 * math.pi]  # base, wrist 3 wound
     back = inverse(UR5, matrix_pose(forward(UR5, q)), q)
     assert back == pytest.approx(q, abs=1e-6)
 

@@ -25,6 +25,7 @@ from bt_gasket.backends.arm.kinematics import (
     inverse_all,
     manipulability,
     matrix_pose,
+    nearest,
     pose_matrix,
     rigid_inverse,
 )
@@ -48,7 +49,8 @@ def refusal(error: type[SafetyLimitError], message: str, code: str) -> SafetyLim
 
 class ArmChecks:
     """The arm's own limits on a target. `tcp` is the flange-to-TCP pose (ur_rtde vector);
-    poses are in the robot's base frame; `joint_limits` is six [min, max] ranges (rad)."""
+    poses are in the robot's base frame; `joint_limits` is six [min, max] ranges (rad), used
+    within the arm's own ranges (ArmModel.ranges: the elbow within +-pi)."""
 
     def __init__(self, arm: ArmModel, tcp: Sequence[float], cell: CellModel,
                  joint_limits: Sequence[tuple[float, float]], min_manipulability: float,
@@ -56,7 +58,9 @@ class ArmChecks:
         self.arm = arm
         self.tcp = list(tcp)
         self.cell = cell
-        self.joint_limits = list(joint_limits)
+        self.configured_limits = [(float(lo), float(hi)) for lo, hi in joint_limits]
+        self.joint_limits = [(max(lo, alo), min(hi, ahi)) for (lo, hi), (alo, ahi)
+                             in zip(self.configured_limits, arm.ranges, strict=True)]
         self.min_manipulability = min_manipulability
         self.error = error
 
@@ -64,8 +68,12 @@ class ArmChecks:
         """Joint limits, then (for a Cartesian motion) the singularity, then collision."""
         for i, (a, (lo, hi)) in enumerate(zip(q, self.joint_limits, strict=True)):
             if not lo <= a <= hi:
+                own = (lo, hi) != self.configured_limits[i]
+                setting = (f"the {self.arm.name}'s own range: its forearm would fold onto its "
+                           "upper arm" if own and i == 2 else
+                           f"the {self.arm.name}'s own range" if own else "limits.joint_limits")
                 raise refusal(self.error, f"{what} needs the {JOINT_NAMES[i]} joint at {a:.3f} "
-                              f"rad, past its limit [{lo:.3f}, {hi:.3f}] (limits.joint_limits)",
+                              f"rad, past its limit [{lo:.3f}, {hi:.3f}] ({setting})",
                               JOINT_LIMIT)
         w = manipulability(self.arm, q) if cartesian else math.inf
         if w < self.min_manipulability:
@@ -133,17 +141,39 @@ class ArmChecks:
                      current: Sequence[float], max_step: float) -> tuple[np.ndarray, int]:
         targets = paths.line_targets(a, b, n) @ flange
         sols = paths.inverse_branches(self.arm, targets, float(current[5]))
-        return paths.follow_branch(sols, current, max_step)
+        return paths.follow_branch(sols, current, max_step, self.joint_limits)
 
     def _walk_line(self, a: np.ndarray, b: np.ndarray, n: int, done: list[list[float]],
                    what: str) -> list[list[float]]:
         """The per-sample check of the n samples after those in `done` (current first, then
-        the samples already checked): each solved nearest the last, then checked."""
+        the samples already checked): each solved nearest the last within the joints' ranges,
+        then checked. A joint turning more than paths.MAX_STEP_RAD between two samples (at
+        most 1 cm apart) is a change of branch, which moveL cannot make: refused, as past the
+        limit when the joint's own continuation leaves its range, else as a branch change."""
         out = [list(q) for q in done]
         for k in range(len(out), n + 1):
-            out.append(self.solve(matrix_pose(interpolate_pose(a, b, k / n)), out[-1],
-                                  what if k == n else f"{what} (on the way, {k}/{n} of the line)"))
+            at = what if k == n else f"{what} (on the way, {k}/{n} of the line)"
+            pose = matrix_pose(interpolate_pose(a, b, k / n))
+            q = self.solve(pose, out[-1], at)
+            step = [abs(x - y) for x, y in zip(q, out[-1], strict=True)]
+            if max(step) > paths.MAX_STEP_RAD:
+                self._branch_change(pose, out[-1], q, step, at)
+            out.append(q)
         return out
+
+    def _branch_change(self, pose: Sequence[float], prev: Sequence[float], q: Sequence[float],
+                       step: Sequence[float], what: str) -> None:
+        """Raise why the line's joints jump from prev to q (see _walk_line)."""
+        target = pose_matrix(pose) @ rigid_inverse(pose_matrix(self.tcp))
+        free = nearest(inverse_all(self.arm, target, q6_free=float(prev[5])), prev)
+        if free is not None and max(abs(x - y) for x, y in zip(free, prev, strict=True)) \
+                <= paths.MAX_STEP_RAD:
+            self.check_joints(free, what)  # its own continuation: past a limit
+        i = int(np.argmax(step))
+        raise refusal(self.error, f"{what} would switch the arm's branch: the "
+                      f"{JOINT_NAMES[i]} joint jumps from {prev[i]:.3f} to {q[i]:.3f} rad "
+                      f"between two samples (at most {paths.MAX_STEP_RAD:g} rad; a moveL "
+                      "cannot change branch)", SINGULARITY)
 
     def joint_line(self, q0: Sequence[float], q1: Sequence[float], what: str) -> None:
         """moveJ interpolates joints: check points along the way for limits and collision

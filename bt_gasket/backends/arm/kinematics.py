@@ -8,7 +8,10 @@ lies at (-0.817, -0.191, -0.005) m on a UR5). The inverse is the standard closed
 arms with three parallel middle axes (K. P. Hawkins, "Analytic Inverse Kinematics for the
 Universal Robots UR-5/UR-10 Arms", Georgia Tech, 2013), written from its equations.
 Joint speeds are the data sheets' (UR5 CB3 and UR5e technical specifications: 180 deg/s on
-every joint); every joint turns +-360 degrees.
+every joint); every joint turns +-360 degrees but the elbow, which turns +-180 degrees: past
+that its forearm would fold onto its upper arm (Universal Robots' ur_description limits the
+elbow joint to +-pi for this reason). An elbow angle is so never shifted by a whole turn, and
+a branch of the IK is only unwrapped within each joint's range (`shift_within`).
 """
 
 from __future__ import annotations
@@ -44,7 +47,14 @@ class ArmModel:
     shoulder_offset: float = 0.13585
     elbow_offset: float = 0.01615
     joint_limit: float = TWO_PI
+    elbow_limit: float = math.pi  # the elbow's own range is +-this (see the module docstring)
     max_joint_speed: tuple[float, ...] = (math.pi,) * 6
+
+    @property
+    def ranges(self) -> tuple[tuple[float, float], ...]:
+        """Each joint's own [min, max] range (rad), base to wrist 3."""
+        full = (-self.joint_limit, self.joint_limit)
+        return (full, full, (-self.elbow_limit, self.elbow_limit), full, full, full)
 
     def dh(self, i: int, theta: float) -> np.ndarray:
         if math.isfinite(theta):
@@ -172,13 +182,36 @@ def inverse_all(arm: ArmModel, target: np.ndarray, q6_free: float = 0.0) -> list
     return out
 
 
-def nearest(solutions: Sequence[Sequence[float]], current: Sequence[float]) -> list[float] | None:
-    """The solution nearest current, each joint shifted by whole turns to the nearest angle
-    (the way a motion from current turns); the caller checks it against the joint limits."""
+def shift_within(sol: Sequence[float], current: Sequence[float],
+                 ranges: Sequence[tuple[float, float]] | None = None) -> list[float] | None:
+    """sol with each joint shifted by whole turns to the angle nearest current's that lies
+    within that joint's range (the way a motion from current turns); None when a joint has no
+    such angle. Without ranges every joint is shifted to its nearest angle."""
+    out: list[float] = []
+    for i, (a, c) in enumerate(zip(sol, current, strict=True)):
+        q = a + round((c - a) / TWO_PI) * TWO_PI
+        if ranges is not None:
+            lo, hi = ranges[i]
+            if q > hi:
+                q -= TWO_PI
+            elif q < lo:
+                q += TWO_PI
+            if not lo <= q <= hi:
+                return None
+        out.append(q)
+    return out
+
+
+def nearest(solutions: Sequence[Sequence[float]], current: Sequence[float],
+            ranges: Sequence[tuple[float, float]] | None = None) -> list[float] | None:
+    """The solution nearest current, each joint shifted by whole turns (shift_within, within
+    `ranges` when given); None when none fits. The caller checks the configured limits."""
     best: list[float] | None = None
     best_cost = math.inf
     for sol in solutions:
-        q = [a + round((c - a) / TWO_PI) * TWO_PI for a, c in zip(sol, current, strict=True)]
+        q = shift_within(sol, current, ranges)
+        if q is None:
+            continue
         cost = max(abs(x - c) for x, c in zip(q, current, strict=True))
         if cost < best_cost:
             best, best_cost = q, cost
@@ -201,8 +234,10 @@ def inverse(arm: ArmModel, pose: Sequence[float], current: Sequence[float],
                                   "shoulder offset")
         raise KinematicsError(f"out of reach: the TCP lies {dist:.3f} m from the base and no "
                               f"{arm.name} joint solution puts the tool there")
-    q = nearest(sols, current)
-    assert q is not None
+    q = nearest(sols, current, arm.ranges)
+    if q is None:  # only where the elbow would have to pass +-pi
+        raise KinematicsError(f"out of the {arm.name}'s joint ranges: every joint solution "
+                              "needs the elbow past +-pi")
     return q
 
 

@@ -6,8 +6,9 @@ it costs a few ms. The arm stays on the IK branch (shoulder, wrist, elbow signs)
 on, as the robot's moveL does; from the first sample where another branch would lie nearer
 the previous joints than its own, the branch jumps more than `MAX_STEP_RAD`, or a check
 fails, the per-sample check takes the path over (the samples before it are the ones it
-would have solved), and words the reason (or, off a branch change, passes it). So this pass
-never refuses a path on its own terms.
+would have solved), and words the reason; a line whose joints would jump between two
+samples (a change of branch) it refuses too. So this pass never refuses a path on its own
+terms. Every joint stays within its range: the elbow in (-pi, pi) (kinematics.py).
 """
 
 from __future__ import annotations
@@ -133,19 +134,25 @@ def line_targets(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def follow_branch(sols: np.ndarray, current: Sequence[float], max_step: float = MAX_STEP_RAD
+def follow_branch(sols: np.ndarray, current: Sequence[float], max_step: float = MAX_STEP_RAD,
+                  ranges: Sequence[tuple[float, float]] | None = None
                   ) -> tuple[np.ndarray, int]:
     """The joints along the samples on the branch nearest `current` at the first sample (each
-    joint shifted by whole turns toward the previous sample, as kinematics.nearest does), and
-    how many samples that holds for: it stops at the first where the branch has no solution,
-    jumps more than max_step or is not the nearest."""
+    joint shifted by whole turns toward the previous sample within its range, as
+    kinematics.shift_within does), and how many samples that holds for: it stops at the first
+    where the branch has no solution in range, jumps more than max_step or is not the nearest."""
     n = sols.shape[1]
     prev = np.asarray(current, dtype=float)
+    lo, hi = (None, None) if ranges is None else np.asarray(ranges, dtype=float).T
     path = np.empty((n, 6))
     branch = -1
     for k in range(n):
         cand = sols[:, k, :]
         shifted = cand + np.round((prev - cand) / TWO_PI) * TWO_PI
+        if lo is not None and hi is not None:
+            shifted = np.where(shifted > hi, shifted - TWO_PI,
+                               np.where(shifted < lo, shifted + TWO_PI, shifted))
+            shifted = np.where((shifted >= lo) & (shifted <= hi), shifted, np.nan)
         cost = np.max(np.abs(shifted - prev), axis=1)
         cost = np.where(np.isnan(cost), np.inf, cost)
         best = int(np.argmin(cost))

@@ -42,7 +42,6 @@ from bt_gasket.backends.arm.cell import (
 from bt_gasket.backends.arm.checks import ArmChecks
 from bt_gasket.backends.arm.kinematics import (
     ARMS,
-    TWO_PI,
     KinematicsError,
     frames,
     home_joint_speed,
@@ -52,6 +51,7 @@ from bt_gasket.backends.arm.kinematics import (
     matrix_pose,
     pose_matrix,
     rigid_inverse,
+    shift_within,
 )
 from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.errors import SafetyLimitError
@@ -245,10 +245,14 @@ class TwinArm:
         best: list[float] = []
         best_cost = math.inf
         for sol in sols:
-            q = [a + round((c - a) / TWO_PI) * TWO_PI for a, c in zip(sol, current, strict=True)]
+            q = shift_within(sol, current, self.checks.joint_limits)
+            if q is None:
+                continue
             cost = max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True))
             if cost < best_cost:
                 best, best_cost = q, cost
+        if not best:  # only where the elbow would pass +-pi: the robot's reason
+            return inverse(self.model, self.base_pose(pose), current, self.tcp)
         return best
 
     def flange_world(self, q: Sequence[float] | None = None) -> np.ndarray:
@@ -322,8 +326,15 @@ class TwinArm:
 
     def _line(self, a: Pose, b: Pose, what: str, q: Sequence[float] | None = None
               ) -> list[list[float]]:
-        qs = self.checks.line_joints(self.base_pose(a), self.base_pose(b),
-                                     list(self.q if q is None else q), what)
+        """The checked joints along the line from a to b, starting from the joints of a on
+        the branch of q (default the arm's): the hand's actual yaw (which the arm follows)
+        and the commanded one of a can fold half a turn apart when the yaw lies at 90
+        degrees, and a line must start from joints that put the tool at its start, or its
+        first sample jumps branch."""
+        current = list(self.q if q is None else q)
+        with contextlib.suppress(KinematicsError):
+            current = self.solve(a, current)
+        qs = self.checks.line_joints(self.base_pose(a), self.base_pose(b), current, what)
         u = np.linspace(0.0, 1.0, len(qs))[:, None]
         points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
         self._pieces.append((points, np.asarray(qs)))
