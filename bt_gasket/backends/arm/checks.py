@@ -154,10 +154,14 @@ class ArmChecks:
         for k in range(len(out), n + 1):
             at = what if k == n else f"{what} (on the way, {k}/{n} of the line)"
             pose = matrix_pose(interpolate_pose(a, b, k / n))
-            q = self.solve(pose, out[-1], at)
+            try:
+                q = inverse(self.arm, list(pose), out[-1], self.tcp)
+            except KinematicsError as exc:
+                raise refusal(self.error, f"{at} is {exc}", REACH) from None
             step = [abs(x - y) for x, y in zip(q, out[-1], strict=True)]
-            if max(step) > paths.MAX_STEP_RAD:
+            if max(step) > paths.MAX_STEP_RAD:  # before the checks: the jump is the reason
                 self._branch_change(pose, out[-1], q, step, at)
+            self.check_joints(q, at)
             out.append(q)
         return out
 
