@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from bt_gasket.backends.arm.checks import JOINT_LIMIT, SINGULARITY
+from bt_gasket.backends.arm.cell import CellModel
+from bt_gasket.backends.arm.checks import JOINT_LIMIT, SINGULARITY, ArmChecks
 from bt_gasket.backends.arm.kinematics import (
     UR5,
     forward,
@@ -80,19 +81,33 @@ def test_an_elbow_past_pi_is_refused_as_past_its_range(make: type[JointSpace]) -
 
 
 @pytest.mark.parametrize("make", [robot_checks, twin_checks])
-def test_a_line_never_switches_branch(make: type[JointSpace]) -> None:
-    """A press from joints whose wrist 3 is half a turn off its start pose (the fold of a yaw
-    at 90 degrees): its first sample is nearer another shoulder and elbow branch than its own.
-    The line is refused with the reason instead of jumping the base 2.7 rad in a step."""
+def test_a_line_starts_from_the_joints_of_its_start(make: type[JointSpace]) -> None:
+    """A press from joints whose wrist 3 is half a turn off its start pose (the twin's fold of
+    a yaw at 90 degrees; at the sixth stop its first sample jumped to another shoulder and
+    elbow branch, the base 2.7 rad in one step): the line starts from the joints of its start
+    on the same branch and turns every joint smoothly."""
     checks = make()
     start_q = [1.801, -1.685, -2.169, -0.859, 1.571, 1.801]
     start = checks.tcp_pose(start_q)
     low = [*start[:2], start[2] - 0.014, *start[3:]]
-    qs = checks.line_joints(start, low, start_q, "press")  # from its own joints: clear
-    assert np.abs(np.diff(np.array(qs), axis=0)).max() < 0.1
     off = [*start_q[:5], start_q[5] - math.pi]
-    with pytest.raises(SafetyLimitError, match="would switch the arm's branch") as err:
-        checks.line_joints(start, low, off, "press")
+    for current in (start_q, off):
+        qs = np.array(checks.line_joints(start, low, current, "press"))
+        assert np.abs(np.diff(qs, axis=0)).max() < 0.1
+        assert qs[0][:5] == pytest.approx(start_q[:5], abs=1e-6)  # the branch it was on
+
+
+def test_a_line_through_the_wrist_singularity_is_refused_as_a_branch_change() -> None:
+    """With the singularity check off (limits.min_manipulability 0), a line whose wrist 2
+    passes near 0 has its nearest joints jump between two samples: refused with the joint,
+    never taken as a jump."""
+    cell = CellModel(UR5, np.eye(4), (0.0,) * 6, ())
+    checks = ArmChecks(UR5, [0.0] * 6, cell, [(-TWO_PI, TWO_PI)] * 6, 0.0)
+    qa, qb = [0.3, -1.6, 1.6, -1.2, 0.1, 0.2], [0.3, -1.6, 1.6, -1.2, -0.1, 0.2]
+    with pytest.raises(SafetyLimitError, match=r"would switch the arm's branch: the wrist \d "
+                       r"joint jumps") as err:
+        checks.line_joints(matrix_pose(forward(UR5, qa)), matrix_pose(forward(UR5, qb)), qa,
+                           "line")
     assert getattr(err.value, "failure_code", None) == SINGULARITY
 
 

@@ -28,6 +28,7 @@ from bt_gasket.backends.arm.kinematics import (
     nearest,
     pose_matrix,
     rigid_inverse,
+    shift_within,
 )
 from bt_gasket.errors import SafetyLimitError
 
@@ -125,6 +126,7 @@ class ArmChecks:
         a, b = pose_matrix(start), pose_matrix(end)
         n = max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / LINE_STEP_M))
         flange = rigid_inverse(pose_matrix(self.tcp))
+        current = self._at_start(a, current)
         qs, good = self._branch_path(a, b, n, flange, current, math.inf)
         if good == n:  # sample as densely as the widest joint turns
             widest = float(np.max(np.abs(np.diff(np.vstack([current, qs]), axis=0))))
@@ -136,6 +138,26 @@ class ArmChecks:
             return [list(current), *qs.tolist()]
         known = good if unclear is None else unclear  # samples 1..known are clear
         return self._walk_line(a, b, n, [list(current), *qs[:known].tolist()], what)
+
+    def _at_start(self, a: np.ndarray, current: Sequence[float]) -> list[float]:
+        """current, or where its joints do not put the TCP at the line's start a, the joints
+        of a on current's branch: the solution nearest it on the first five joints (wrist 3
+        only turns the tool about its axis; the twin's symmetric jaws fold a yaw at 90
+        degrees half a turn, which is no change of branch), so the first sample never jumps
+        branch. On the robot the actual joints and pose agree and this never applies."""
+        there = forward(self.arm, current, self.tcp)
+        if (float(np.linalg.norm(there[:3, 3] - a[:3, 3])) < 1e-3
+                and float(np.abs(there[:3, :3] - a[:3, :3]).max()) < 1e-2):
+            return list(current)
+        target = a @ rigid_inverse(pose_matrix(self.tcp))
+        best, best_cost = list(current), math.inf
+        for sol in inverse_all(self.arm, target, q6_free=float(current[5])):
+            q = shift_within(sol, current, self.joint_limits)
+            cost = math.inf if q is None else max(
+                abs(x - c) for x, c in zip(q[:5], current[:5], strict=True))
+            if q is not None and cost < best_cost:
+                best, best_cost = q, cost
+        return best  # none: the walk words the reach reason at the first sample
 
     def _branch_path(self, a: np.ndarray, b: np.ndarray, n: int, flange: np.ndarray,
                      current: Sequence[float], max_step: float) -> tuple[np.ndarray, int]:

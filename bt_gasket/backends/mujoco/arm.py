@@ -326,14 +326,11 @@ class TwinArm:
 
     def _line(self, a: Pose, b: Pose, what: str, q: Sequence[float] | None = None
               ) -> list[list[float]]:
-        """The checked joints along the line from a to b, starting from the joints of a on
-        the branch of q (default the arm's): the hand's actual yaw (which the arm follows)
-        and the commanded one of a can fold half a turn apart when the yaw lies at 90
-        degrees, and a line must start from joints that put the tool at its start, or its
-        first sample jumps branch."""
+        """The checked joints along the line from a to b from q (default the arm's). The
+        hand's actual yaw (which the arm follows) and the commanded one of a can fold half
+        a turn apart at 90 degrees of yaw: the check then starts from the joints of a on
+        q's branch (checks.ArmChecks._at_start)."""
         current = list(self.q if q is None else q)
-        with contextlib.suppress(KinematicsError):
-            current = self.solve(a, current)
         qs = self.checks.line_joints(self.base_pose(a), self.base_pose(b), current, what)
         u = np.linspace(0.0, 1.0, len(qs))[:, None]
         points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
