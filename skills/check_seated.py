@@ -8,11 +8,18 @@ to one side: it rests on a lip, nudge it), misaligned or no_gasket (place it aga
 Vision: the freshly perceived gasket runs within a few millimetres of the channel at the point
 and a little before and after it (it cannot tell seated from resting on the mouth, which is
 why both tests run). Either test may be switched off.
+Two more uses keep a seated point from being pressed again: `point: step` checks the current
+plan step's point by vision alone, for a press step whose point an earlier pick-place step of
+the plan laid and seated (a reinforcing press at a point that a fresh look still shows in the
+channel has nothing left to do; the slides press along it later; a point only laid, as in
+the zipper, is never passed this way), and `same_step: true` verifies only a press made at
+the current step's point (the press a place_press made before the jaws lifted), failing with
+no_press otherwise.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
@@ -47,6 +54,11 @@ class CheckSeated(Skill):
                                        "at seated depth with the perceived gasket farther than "
                                        "this (a rope diameter) from the point met a rim, not "
                                        "the rope: not seated by depth either")
+        point: Literal["press", "step"] = Field("press", description="what to verify: the "
+                                               "last press (/last_press), or the current plan "
+                                               "step's point by vision alone (no press)")
+        same_step: bool = Field(False, description="only a /last_press made at the current "
+                                "plan step's point counts (else fail with no_press)")
         end_margin: float = Field(0.02, ge=0, description="m: on an open channel, look this "
                                   "far in from the ends (the rope's cut end and the channel's "
                                   "end wall blur there)")
@@ -55,6 +67,7 @@ class CheckSeated(Skill):
 
     READS: ClassVar[dict[str, str]] = {
         bb.LAST_PRESS: "the press to verify",
+        bb.PLAN: "the current step (point: step, same_step)",
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the gasket perceived after the press",
     }
@@ -62,9 +75,20 @@ class CheckSeated(Skill):
 
     def update(self) -> Status:
         p = self.params
-        press = self.read(bb.LAST_PRESS)
+        if p.point == "step":
+            press = self.step_point()
+            if press is None:
+                return self.fail("the current step is no press at a point an earlier "
+                                 "pick-place seated", code=FailureCode.NO_PRESS)
+        else:
+            press = self.read(bb.LAST_PRESS)
         if press is None:
             return self.fail("nothing to verify: no press has run", code=FailureCode.NO_PRESS)
+        if p.same_step and not self.at_current_step(press):
+            return self.fail(f"no press at the current step's point yet (the last was at "
+                             f"s={press.channel_s:.3f})", code=FailureCode.NO_PRESS)
+        if p.point == "step":
+            p = p.model_copy(update={"depth": False})
         by_depth = by_vision = None
         details: list[str] = []
         code = FailureCode.UNSPECIFIED
@@ -115,3 +139,27 @@ class CheckSeated(Skill):
             return self.fail(f"not seated at {where}: {detail}", code=code)
         self.feedback_message = f"seated at {where}: {detail}"
         return Status.SUCCESS
+
+    def _step(self) -> bb.PickPlace | bb.Press | None:
+        plan = self.read(bb.PLAN)
+        step = plan.current if plan is not None else None
+        return step if isinstance(step, bb.PickPlace | bb.Press) else None
+
+    def at_current_step(self, press: bb.PressResult) -> bool:
+        step = self._step()
+        return (step is not None and press.segment == step.segment
+                and abs(press.channel_s - step.channel_s) < 1e-6)
+
+    def step_point(self) -> bb.PressResult | None:
+        """The current press step's point as a press that measured nothing (vision checks
+        it); None unless an earlier pick-place step of the plan seated that point."""
+        plan, step, channel = self.read(bb.PLAN), self._step(), self.read(bb.CHANNEL)
+        if not isinstance(step, bb.Press) or plan is None or channel is None:
+            return None
+        if not any(isinstance(e, bb.PickPlace) and e.seat and e.segment == step.segment
+                   and abs(e.channel_s - step.channel_s) < 1e-6
+                   for e in plan.steps[:plan.cursor]):
+            return None
+        u = ChannelPath.of(channel).u(step.channel_s, step.segment)
+        return bb.PressResult(channel_u=u, segment=step.segment, channel_s=step.channel_s,
+                              rim_height=channel.rim_height, reached=False)

@@ -22,7 +22,8 @@ subtrees:
 
   look:
     doc: clear the channel and the gasket from the camera's view at the nearest pose (no trip
-      home), then perceive the gasket (the channel is fixed); failing that, from home, accept
+      home), then perceive the gasket (the channel is fixed), accepting one that runs out of
+      the image there (the fixed camera sees no more of it from home); failing that, from home, accept
       a gasket partly out of view, or keep the last estimate, rather than stop
     tree:
       selector:
@@ -32,7 +33,16 @@ subtrees:
               name: look from nearby
               children:
                 - clear_view: {}
-                - perceive: {name: perceive gasket nearby, what: gasket}
+                - selector:
+                    name: perceive gasket nearby
+                    children:
+                      - perceive: {name: perceive gasket nearby, what: gasket}
+                      - sequence:
+                          name: partly out of the image
+                          children:
+                            - failure_is: {code: gasket_out_of_view}
+                            - perceive: {name: perceive partial gasket nearby, what: gasket,
+                                         min_visible: 0.6}
           - sequence:
               name: look from home
               children:
@@ -162,14 +172,23 @@ subtrees:
   place_point:
     doc: look, pick the gasket at s (re-grasp on a miss), lay it in the channel at s and press
       it there before the jaws lift (a rope released at the mouth can spring off it and lie
-      along the wall, where no pick reaches it), seat it
+      along the wall, where no pick reaches it); that press seated it when a look and the
+      check of its depth say so, else seat it
     tree:
       sequence:
         name: place point
         children:
           - look: {}
           - pick: {place: {place_press: {skip_if_aligned: true, low_carry: false}}}
-          - seat_point: {}
+          - selector:
+              name: seated by the placement
+              children:
+                - sequence:
+                    name: verify the placement press
+                    children:
+                      - look: {}
+                      - check_seated: {name: check the placement press, same_step: true}
+                - seat_point: {}
 
   lay_point:
     doc: look, pick the gasket at s (re-grasp on a miss) and lay it at s; the plan's next
@@ -211,7 +230,13 @@ subtrees:
               children: [{step_is: {op: pick_place}}, {place_point: {}}]
           - sequence:
               name: press step
-              children: [{step_is: {op: press}}, {seat_point: {}}]
+              children:
+                - step_is: {op: press}
+                - selector:
+                    name: press unless seated
+                    children:
+                      - check_seated: {name: seated already, point: step}
+                      - seat_point: {}
           - sequence:
               name: slide step
               children: [{step_is: {op: slide}}, {slide: {}}]
