@@ -5,7 +5,9 @@ image, not the whole image: a trip to Home (about 0.5 m each way) after every st
 that step's travel. This skill lifts the tool and moves it to the nearest pose, at a safe
 height, from which the tool and the arm (the UR5's links, from its kinematics) cast no shadow
 through the camera's centre onto the region: the channel and the gasket's last estimate,
-dilated by a margin. Without a channel estimate (the first look), a camera model (no frame
+dilated by a margin. The arm is the one of the backend it runs on (its `arm_cell`: the UR5's
+mount from robot.yaml, the twin's arm; None, the twin's floating hand, hides nothing but the
+gripper); a backend that names none gets the default cell's. Without a channel estimate (the first look), a camera model (no frame
 yet) or such a pose, it goes Home.
 """
 
@@ -34,21 +36,21 @@ from bt_gasket.geometry.workspace import REACHABLE, WORKSPACE
 from bt_gasket.planning import speeds
 from bt_gasket.skill import MotionSkill
 
-__all__ = ["ClearView", "look_pose", "region_of", "view_capsules"]
+__all__ = ["DEFAULT_CELL", "ClearView", "look_pose", "region_of", "view_capsules"]
 
-# The default cell's arm (examples/robot.yaml; the twin's arm mounts the same way)
-_CELL = arm_cell.CellModel(kin.UR5, arm_cell.base_in_world(*arm_cell.DEFAULT_WORLD_IN_BASE),
-                           arm_cell.DEFAULT_TCP, ())
-_WORLD_IN_BASE = np.linalg.inv(_CELL.base_in_world)
+# The default cell's arm (examples/robot.yaml's mount), for a backend that names no arm
+DEFAULT_CELL = arm_cell.CellModel(
+    kin.UR5, arm_cell.base_in_world(*arm_cell.DEFAULT_WORLD_IN_BASE), arm_cell.DEFAULT_TCP, ())
 _TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
 _RADII = np.array([r for _, r in arm_cell.LINKS])
 
 
-def view_capsules(tcp: Pose, tool: JawTool, arm: bool = True) -> np.ndarray | None:
+def view_capsules(tcp: Pose, tool: JawTool, arm: bool = True,
+                  cell: arm_cell.CellModel = DEFAULT_CELL) -> np.ndarray | None:
     """The solids that may hide the table from the camera with the tool at tcp (K, 7: axis
-    ends and radius): the gripper, and the arm's links from the UR5's inverse kinematics
-    (the solution nearest the home joints, the branch the arm works in). None: the arm
-    cannot reach tcp there, or only near a singularity."""
+    ends and radius): the gripper, and (arm) the links of the cell's arm on its mount, from
+    its inverse kinematics (the solution nearest the home joints, the branch the arm works
+    in). None: the arm cannot reach tcp there, or only near a singularity."""
     across = tool.jaw_stroke + 2 * tool.pad_thickness + GRIPPER_BODY_MARGIN
     base = np.array([tcp.x, tcp.y, tcp.z])
     top = base + np.array([0.0, 0.0, GRIPPER_HEIGHT])
@@ -58,12 +60,13 @@ def view_capsules(tcp: Pose, tool: JawTool, arm: bool = True) -> np.ndarray | No
         world = np.eye(4)
         world[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _TOOL_DOWN
         world[:3, 3] = base
-        target = _WORLD_IN_BASE @ world @ kin.rigid_inverse(kin.pose_matrix(_CELL.tcp))
+        target = (kin.rigid_inverse(cell.base_in_world) @ world
+                  @ kin.rigid_inverse(kin.pose_matrix(cell.tcp)))
         home = arm_cell.DEFAULT_HOME_JOINTS
-        q = kin.nearest(kin.inverse_all(_CELL.arm, target, q6_free=home[5]), home)
-        if q is None or kin.manipulability(_CELL.arm, q) < 2 * kin.MANIPULABILITY_MIN:
+        q = kin.nearest(kin.inverse_all(cell.arm, target, q6_free=home[5]), home)
+        if q is None or kin.manipulability(cell.arm, q) < 2 * kin.MANIPULABILITY_MIN:
             return None
-        caps += [np.r_[a, b, r] for (a, b), r in zip(_CELL.segments(q), _RADII, strict=True)]
+        caps += [np.r_[a, b, r] for (a, b), r in zip(cell.segments(q), _RADII, strict=True)]
     return np.array(caps)
 
 
@@ -77,16 +80,17 @@ def region_of(channel: bb.ChannelEstimate, gasket: bb.GasketEstimate | None) -> 
 
 def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool, *,
               z: float = 0.0, height: float = 0.12, margin: float = 0.05, step: float = 0.02,
-              arm: bool = True) -> Pose | None:
+              arm: bool = True, cell: arm_cell.CellModel = DEFAULT_CELL) -> Pose | None:
     """The pose nearest tcp (tcp itself when it is at `height` or above; else in the
     horizontal, at `height`, the tool's yaw kept) from which
     neither tool nor arm hides any region point (on the plane at z) within margin; None when
     no reachable pose on a grid of `step` clears it, or the camera model has no centre above
-    the tool (a cell calibrated by a table homography alone: it cannot say what hides what)."""
+    the tool (a cell calibrated by a table homography alone: it cannot say what hides what).
+    The arm is cell's (arm false: the tool alone)."""
     if float(np.asarray(camera.cam_to_world)[2, 3]) <= height + GRIPPER_HEIGHT:
         return None
     if tcp.z >= height - 1e-3:  # already up and out of the way (at home, say): stay
-        caps = view_capsules(tcp, tool, arm)
+        caps = view_capsules(tcp, tool, arm, cell)
         if caps is not None and capsules_clear(camera, caps, region, z, margin):
             return tcp
     xs = np.arange(WORKSPACE.xmin, WORKSPACE.xmax + 1e-9, step)
@@ -101,7 +105,7 @@ def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool,
         if not WORKSPACE.contains(float(x), float(y), height):
             continue
         pose = Pose(float(x), float(y), height, tcp.yaw)
-        caps = view_capsules(pose, tool, arm)
+        caps = view_capsules(pose, tool, arm, cell)
         if caps is not None and capsules_clear(camera, caps, region, z, margin):
             return pose
     return None
@@ -138,8 +142,10 @@ class ClearView(MotionSkill):
         tcp, pose = backend.tcp_pose(), None
         if frame is not None and channel is not None:
             region = region_of(channel, self.read(bb.GASKET))
+            cell = getattr(backend, "arm_cell", DEFAULT_CELL)  # the arm it runs on, if named
             pose = look_pose(frame.camera, region, tcp, backend.tool, z=channel.rim_height,
-                             height=p.height, margin=p.margin, step=p.step)
+                             height=p.height, margin=p.margin, step=p.step,
+                             arm=cell is not None, cell=cell or DEFAULT_CELL)
         if pose is None:
             self.feedback_message = "no clear pose nearby: home"
             yield Home(speed=p.home_speed)

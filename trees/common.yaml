@@ -34,7 +34,7 @@ subtrees:
               children:
                 - clear_view: {}
                 - selector:
-                    name: perceive gasket nearby
+                    name: perceive nearby
                     children:
                       - perceive: {name: perceive gasket nearby, what: gasket}
                       - sequence:

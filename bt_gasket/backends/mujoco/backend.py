@@ -101,6 +101,7 @@ class MujocoBackend:
         if arm not in ARM_CHOICES:
             raise ConfigError(f"unknown arm {arm!r}; expected one of {', '.join(ARM_CHOICES)}")
         self.arm = make_arm(arm, self.channel, self.channel_pose, HOME)  # None: floating hand
+        self.arm_cell = self.arm.cell if self.arm else None  # what may hide the camera's view
         xml = build_mjcf(self.channel, self.channel_pose, params, self.cameras_spec,
                          self.arm.mjcf() if self.arm else "")
         self.physics = TwinPhysics(xml, params, self.channel, self.cameras_spec,

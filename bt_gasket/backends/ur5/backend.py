@@ -125,6 +125,7 @@ class UR5Backend:
     ) -> None:
         self.config = config
         self.tool = robot_tool(config)
+        self.arm_cell = config.cell_model()  # the arm on its mount (clear_view's looks)
         self.dry_run = dry_run
         self.frames = CellFrames(config.world_in_base.x, config.world_in_base.y,
                                  config.world_in_base.z, config.world_in_base.yaw,
