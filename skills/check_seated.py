@@ -8,13 +8,13 @@ to one side: it rests on a lip, nudge it), misaligned or no_gasket (place it aga
 Vision: the freshly perceived gasket runs within a few millimetres of the channel at the point
 and a little before and after it (it cannot tell seated from resting on the mouth, which is
 why both tests run). Either test may be switched off.
-Two more uses keep a seated point from being pressed again: `point: step` checks the current
-plan step's point by vision alone, for a press step whose point an earlier pick-place step of
-the plan laid and seated (a reinforcing press at a point that a fresh look still shows in the
-channel has nothing left to do; the slides press along it later; a point only laid, as in
-the zipper, is never passed this way), and `same_step: true` verifies only a press made at
-the current step's point (the press a place_press made before the jaws lifted), failing with
-no_press otherwise.
+Two more uses keep a seated point from being pressed again. `point: step` checks the current
+plan step's point by vision alone, for a press step on an open channel whose point an earlier
+pick-place step of the plan laid and seated: a reinforcing press where a fresh look still
+shows the gasket in the channel has nothing left to do (the slides press along it later; a
+point only laid, as in the zipper, is never passed this way). `same_step: true` verifies only
+a press made at the current step's point (the press a place_press made before the jaws
+lifted), failing with no_press otherwise.
 """
 
 from __future__ import annotations
@@ -154,8 +154,8 @@ class CheckSeated(Skill):
         """The current press step's point as a press that measured nothing (vision checks
         it); None unless an earlier pick-place step of the plan seated that point."""
         plan, step, channel = self.read(bb.PLAN), self._step(), self.read(bb.CHANNEL)
-        if not isinstance(step, bb.Press) or plan is None or channel is None:
-            return None
+        if not isinstance(step, bb.Press) or plan is None or channel is None or channel.closed:
+            return None  # closed channels: the corner plans' presses are not measured this way
         if not any(isinstance(e, bb.PickPlace) and e.seat and e.segment == step.segment
                    and abs(e.channel_s - step.channel_s) < 1e-6
                    for e in plan.steps[:plan.cursor]):

@@ -7,8 +7,8 @@ height, from which the tool and the arm (the UR5's links, from its kinematics) c
 through the camera's centre onto the region: the channel and the gasket's last estimate,
 dilated by a margin. The arm is the one of the backend it runs on (its `arm_cell`: the UR5's
 mount from robot.yaml, the twin's arm; None, the twin's floating hand, hides nothing but the
-gripper); a backend that names none gets the default cell's. Without a channel estimate (the first look), a camera model (no frame
-yet) or such a pose, it goes Home.
+gripper); a backend that names none gets the default cell's. Without a channel estimate (the
+first look), a camera model (no frame yet) or such a pose, it goes Home.
 """
 
 from __future__ import annotations
