@@ -8,13 +8,12 @@ to one side: it rests on a lip, nudge it), misaligned or no_gasket (place it aga
 Vision: the freshly perceived gasket runs within a few millimetres of the channel at the point
 and a little before and after it (it cannot tell seated from resting on the mouth, which is
 why both tests run). Either test may be switched off.
-Two more uses keep a seated point from being pressed again. `point: step` checks the current
+One more use keeps a seated point from being pressed again: `point: step` checks the current
 plan step's point by vision alone, for a press step on an open channel whose point an earlier
-pick-place step of the plan laid and seated: a reinforcing press where a fresh look still
-shows the gasket in the channel has nothing left to do (the slides press along it later; a
-point only laid, as in the zipper, is never passed this way). `same_step: true` verifies only
-a press made at the current step's point (the press a place_press made before the jaws
-lifted), failing with no_press otherwise.
+pick-place step of the plan laid and seated (that step ended only when its own press after
+the jaws lifted, and a look, verified it): a reinforcing press where a fresh look still shows
+the gasket in the channel has nothing left to do (the slides press along it later; a point
+only laid, as in the zipper, is never passed this way).
 """
 
 from __future__ import annotations
@@ -57,8 +56,6 @@ class CheckSeated(Skill):
         point: Literal["press", "step"] = Field("press", description="what to verify: the "
                                                "last press (/last_press), or the current plan "
                                                "step's point by vision alone (no press)")
-        same_step: bool = Field(False, description="only a /last_press made at the current "
-                                "plan step's point counts (else fail with no_press)")
         end_margin: float = Field(0.02, ge=0, description="m: on an open channel, look this "
                                   "far in from the ends (the rope's cut end and the channel's "
                                   "end wall blur there)")
@@ -67,7 +64,7 @@ class CheckSeated(Skill):
 
     READS: ClassVar[dict[str, str]] = {
         bb.LAST_PRESS: "the press to verify",
-        bb.PLAN: "the current step (point: step, same_step)",
+        bb.PLAN: "the current step (point: step)",
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the gasket perceived after the press",
     }
@@ -84,9 +81,6 @@ class CheckSeated(Skill):
             press = self.read(bb.LAST_PRESS)
         if press is None:
             return self.fail("nothing to verify: no press has run", code=FailureCode.NO_PRESS)
-        if p.same_step and not self.at_current_step(press):
-            return self.fail(f"no press at the current step's point yet (the last was at "
-                             f"s={press.channel_s:.3f})", code=FailureCode.NO_PRESS)
         if p.point == "step":
             p = p.model_copy(update={"depth": False})
         by_depth = by_vision = None
@@ -144,11 +138,6 @@ class CheckSeated(Skill):
         plan = self.read(bb.PLAN)
         step = plan.current if plan is not None else None
         return step if isinstance(step, bb.PickPlace | bb.Press) else None
-
-    def at_current_step(self, press: bb.PressResult) -> bool:
-        step = self._step()
-        return (step is not None and press.segment == step.segment
-                and abs(press.channel_s - step.channel_s) < 1e-6)
 
     def step_point(self) -> bb.PressResult | None:
         """The current press step's point as a press that measured nothing (vision checks

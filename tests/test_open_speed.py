@@ -11,7 +11,7 @@ import pytest
 from py_trees.common import Status
 
 from bt_gasket import blackboard as bb
-from bt_gasket.backends.base import MoveTo, PressUntil
+from bt_gasket.backends.base import MoveTo, PressUntil, ToolSpec
 from bt_gasket.backends.fake import FakeBackend
 from bt_gasket.geometry import channel_def
 from bt_gasket.geometry.camera import CameraModel, Frame
@@ -41,21 +41,26 @@ def straight(gasket_offset: float) -> tuple[bb.ChannelEstimate, bb.GasketEstimat
     return channel, bb.GasketEstimate(centreline=g, endpoints=g[[0, -1]], length=spec.length)
 
 
-def tick(root: py_trees.behaviour.Behaviour, backend: FakeBackend, limit: int = 2000) -> None:
+def tick(root: py_trees.behaviour.Behaviour, backend: FakeBackend, limit: int = 2000
+         ) -> set[tuple[str, Status]]:
+    """Tick to the end; every (node name, status) seen after a tick."""
+    seen: set[tuple[str, Status]] = set()
     for _ in range(limit):
         root.tick_once()
+        seen |= {(n.name, n.status) for n in root.iterate()}
         if root.status != Status.RUNNING:
-            return
+            return seen
         backend.advance(0.02)
     raise AssertionError("still running")
 
 
 def press_step(steps: list[bb.Step], gasket_offset: float, **fake: object
-               ) -> tuple[py_trees.behaviour.Behaviour, FakeBackend]:
+               ) -> tuple[py_trees.behaviour.Behaviour, FakeBackend, set[tuple[str, Status]]]:
     """do_step on a plan whose current step is the last of steps (a press at s=0.5)."""
     backend = FakeBackend(**fake)  # type: ignore[arg-type]
     root = load_tree_string(DO_STEP, file="<test>", base="trees")
-    root.setup(backend=backend)
+    for node in root.iterate():
+        node.setup(backend=backend)
     board = py_trees.blackboard.Blackboard
     board.storage.clear()
     channel, gasket = straight(gasket_offset)
@@ -64,8 +69,7 @@ def press_step(steps: list[bb.Step], gasket_offset: float, **fake: object
     board.set(bb.FRAME, Frame(image=np.zeros((480, 640, 3), np.uint8), camera=overhead()))
     board.set(bb.PLAN, bb.InsertionPlan(strategy="binary_plus", steps=steps,
                                         cursor=len(steps) - 1))
-    tick(root, backend)
-    return root, backend
+    return root, backend, tick(root, backend)
 
 
 def statuses(root: py_trees.behaviour.Behaviour) -> dict[str, Status]:
@@ -73,8 +77,8 @@ def statuses(root: py_trees.behaviour.Behaviour) -> dict[str, Status]:
 
 
 def test_a_press_at_a_point_its_pick_place_seated_and_still_in_the_channel_is_skipped() -> None:
-    root, backend = press_step([bb.PickPlace(gasket_s=0.5, channel_s=0.5),
-                                bb.Press(channel_s=0.5)], gasket_offset=0.0)
+    root, backend, _ = press_step([bb.PickPlace(gasket_s=0.5, channel_s=0.5),
+                                   bb.Press(channel_s=0.5)], gasket_offset=0.0)
     assert root.status == Status.SUCCESS
     assert statuses(root)["seated already"] == Status.SUCCESS
     assert backend.started == []  # no press, and no look: nothing changed
@@ -87,35 +91,13 @@ def test_a_press_is_kept_where_the_gasket_left_the_channel_or_no_pick_place_seat
                           ([bb.PickPlace(gasket_s=0.5, channel_s=0.5, seat=False),
                             bb.Press(channel_s=0.5)], 0.0),  # laid, never seated (zipper)
                           ([bb.Press(channel_s=0.5)], 0.0)):  # no pick-place before
-        root, backend = press_step(steps, offset, infos=contact)
-        assert statuses(root)["seated already"] == Status.FAILURE
+        _, backend, seen = press_step(steps, offset, infos=contact)
+        assert ("seated already", Status.FAILURE) in seen
+        assert ("seated already", Status.SUCCESS) not in seen
         presses = [m for m in backend.started if isinstance(m, PressUntil)]
         assert presses, "the press step did not press"
         failure = py_trees.blackboard.Blackboard.get(bb.LAST_FAILURE)
         assert failure is not None and failure.reason  # its reason is on /last_failure
-
-
-def test_a_placement_press_at_the_step_is_verified_without_pressing_again() -> None:
-    """place_point: check_seated with same_step accepts only /last_press at the step."""
-    tree = ("version: 1\nroot:\n  check_seated: {same_step: true}\n")
-    for s, want in ((0.5, Status.SUCCESS), (0.25, Status.FAILURE)):
-        backend = FakeBackend()
-        root = load_tree_string(tree, file="<test>")
-        root.setup(backend=backend)
-        board = py_trees.blackboard.Blackboard
-        board.storage.clear()
-        channel, gasket = straight(0.0)
-        board.set(bb.CHANNEL, channel)
-        board.set(bb.GASKET, gasket)
-        board.set(bb.PLAN, bb.InsertionPlan(strategy="binary_plus", steps=[
-            bb.PickPlace(gasket_s=0.5, channel_s=0.5)]))
-        board.set(bb.LAST_PRESS, bb.PressResult(channel_u=s, channel_s=s,
-                                                contact_z=channel.rim_height,
-                                                rim_height=channel.rim_height, reached=True))
-        tick(root, backend)
-        assert root.status == want
-        if want == Status.FAILURE:
-            assert board.get(bb.LAST_FAILURE).code == bb.FailureCode.NO_PRESS
 
 
 def test_clear_view_picks_its_pose_for_the_mount_the_backend_has() -> None:
@@ -127,11 +109,11 @@ def test_clear_view_picks_its_pose_for_the_mount_the_backend_has() -> None:
 
     channel, gasket = straight(0.06)
     region = region_of(channel, gasket)
-    pressed = Pose(0.1, 0.0, channel.rim_height + 0.025, 0.0)
-    default = look_pose(overhead(), region, pressed, FakeBackend().tool, z=channel.rim_height,
+    pressed = Pose(-0.1, 0.0, channel.rim_height + 0.025, 0.0)  # the base's links shade it
+    default = look_pose(overhead(), region, pressed, ToolSpec(), z=channel.rim_height,
                         cell=DEFAULT_CELL)
     reached = []
-    for mount in ({}, {"x": -0.3}):
+    for mount in ({}, {"x": -0.15}):
         config = RobotConfig(gripper={"kind": "none"}, world_in_base=mount)
         backend, _ = make_backend(config)
         root = load_tree_string("version: 1\nroot:\n  clear_view: {}\n", file="<test>")

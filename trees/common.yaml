@@ -172,23 +172,15 @@ subtrees:
   place_point:
     doc: look, pick the gasket at s (re-grasp on a miss), lay it in the channel at s and press
       it there before the jaws lift (a rope released at the mouth can spring off it and lie
-      along the wall, where no pick reaches it); that press seated it when a look and the
-      check of its depth say so, else seat it
+      along the wall, where no pick reaches it), seat it (a press after the jaws lift, as a rope
+      seated under the closed jaws can still spring back onto the mouth as they open, lift)
     tree:
       sequence:
         name: place point
         children:
           - look: {}
           - pick: {place: {place_press: {skip_if_aligned: true, low_carry: false}}}
-          - selector:
-              name: seated by the placement
-              children:
-                - sequence:
-                    name: verify the placement press
-                    children:
-                      - look: {}
-                      - check_seated: {name: check the placement press, same_step: true}
-                - seat_point: {}
+          - seat_point: {}
 
   lay_point:
     doc: look, pick the gasket at s (re-grasp on a miss) and lay it at s; the plan's next
