@@ -25,7 +25,10 @@ NEAR = 0.05  # m/s: the last centimetres down to a grasp or a release, and lifti
 HOME = 0.5
 PRESS_CONTACT = 0.01  # m/s: the press near its expected contact (the authors' 1 cm/s)
 # m above the rim where a press slows to its contact speed: the top of a 13 mm rope resting
-# on the 12.7 mm mouth is at about rim + 8 mm (one lying on the channel's top face, at rim +
-# 13 mm, is met fast and stops the press with its force: a re-place, not a seat, is due there)
-PRESS_SLOW_ABOVE = 0.009
+# on the 12.7 mm mouth is at about rim + 8 mm, and on the curved channel's mouth the twin's
+# presses met it up to rim + 9.5 mm (at 9 mm those were met at the 5 cm/s approach and peaked
+# at up to 55 N instead of 40-45 N), so the slow part starts 1.5 mm above that. One lying on
+# the channel's top face, at rim + 13 mm, is met fast and stops the press with its force: a
+# re-place, not a seat, is due there.
+PRESS_SLOW_ABOVE = 0.011
 SLIDE = 0.1  # m/s: a slide under its z force loop (ToolSpec.max_slide_speed; authors' 0.05)
