@@ -1,8 +1,9 @@
 """Press: push the gasket into the channel at s until the tool feels the force threshold.
 
 The paper's press (40 N; the authors' code used 50 N): closed jaws across the groove, lowered
-at 1 cm/s until the force threshold; they come down fast (5 cm/s) from 2.5 cm above the rim
-to the highest height a rope can lie at (rim + 14 mm) and slowly only from there. The height
+at 1 cm/s until the force threshold; this press travels at the free-move speed to 2.5 cm
+above the rim, comes down at 5 cm/s to just above where a rope resting on the mouth is met
+(rim + 11 mm, planning/speeds.py) and at the contact speed only from there. The height
 at which the threshold was reached is kept on /last_press, for check_seated's depth test.
 """
 

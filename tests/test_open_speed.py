@@ -139,3 +139,24 @@ def test_clear_view_picks_its_pose_for_the_mount_the_backend_has() -> None:
     assert default is not None
     assert reached[0] == pytest.approx((default.x, default.y), abs=1e-3)  # the default mount
     assert math.dist(reached[0], reached[1]) > 0.01  # another mount: another pose
+
+
+def test_a_press_comes_down_fast_and_slows_only_just_above_a_rope_on_the_mouth() -> None:
+    from bt_gasket.planning import speeds
+
+    rim = channel_def("straight").height
+    contact = {"PressUntil": {"contact_z": rim - 0.0005, "peak_force": 41.0}}
+    _, backend, _ = press_step([bb.Press(channel_s=0.5)], 0.0, infos=contact)
+    moves = [m for m in backend.started if isinstance(m, MoveTo | PressUntil)]
+    above, down, press = moves[:3]
+    assert isinstance(above, MoveTo) and above.speed == speeds.TRAVEL
+    assert above.pose.z == pytest.approx(rim + 0.025)
+    assert isinstance(down, MoveTo) and down.speed == speeds.NEAR
+    assert down.pose.z == pytest.approx(rim + speeds.PRESS_SLOW_ABOVE)
+    # slow only over the last ones: a rope resting on the mouth is met at up to rim + 9.5 mm
+    assert 0.0095 < speeds.PRESS_SLOW_ABOVE <= 0.012
+    assert isinstance(press, PressUntil) and press.speed == speeds.PRESS_CONTACT == 0.01
+    assert press.force_n == 40.0
+    assert press.max_travel == pytest.approx(speeds.PRESS_SLOW_ABOVE + 0.0015)
+    seated = py_trees.blackboard.Blackboard.get(bb.LAST_PRESS)
+    assert seated.reached and seated.contact_z == pytest.approx(rim - 0.0005)
