@@ -98,9 +98,7 @@ subtrees:
 
   pick:
     doc: pick the gasket at s and lay it at s with the place skill given (re-grasp on a
-      miss); a pick the wall blocks takes a way out of the wall; one the arm refuses on the
-      way there (the straight line from where the tool is passes out of reach, through a
-      singularity or into a collision) starts again from home instead of repeating the line
+      miss); a pick the wall blocks takes a way out of the wall
     params: {place: {pick_place: {skip_if_aligned: true}}}
     tree:
       selector:
@@ -111,12 +109,6 @@ subtrees:
               num_failures: 3
               child: $place
           - wall_escape: {}
-          - sequence:
-              name: from home
-              children:
-                - failure_is: {code: [out_of_reach, singularity, collision, joint_limit]}
-                - home: {}
-                - $place
 
   press_and_verify:
     doc: press the current point, look again, and check it by press depth and by vision
