@@ -58,12 +58,11 @@ subtrees:
                           child: {perceive: {name: perceive again, what: gasket}}
 
   wall_escape:
-    doc: ways out of a wall-blocked pick (/last_failure wall_blocked), cheapest first - the
+    doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the
       jaws turned to lie along the wall, a narrower opening, the pads tight to the wall, the
-      rope picked further along and re-laid (it fails at once, with no motion, where no pick
-      further along clears the wall), the rope rolled off the wall with the closed jaws
-      (twice, looking after each, about 14 s a roll); each then picks again, and presses the
-      point before the jaws lift (a rope released beside the wall springs back to it)
+      rope rolled off the wall with the closed jaws (twice, looking after each), the rope
+      picked further along and re-laid; each then picks again, and presses the point before
+      the jaws lift (a rope released beside the wall springs back to it)
     tree:
       sequence:
         name: off the wall
@@ -79,14 +78,6 @@ subtrees:
                                 wall_margin: 0.0015, rope_clearance: 0.001,
                                 yaw_offsets: [0, 30, -30, 55, -55]}
                 - sequence:
-                    name: re-lay it
-                    children:
-                      - relay: {wall_margin: 0.0015, rope_clearance: 0.001}
-                      - look: {}
-                      - place_press: {name: pick after re-laying, low_carry: false,
-                                      wall_margin: 0.0015, rope_clearance: 0.001,
-                                      yaw_offsets: [0, 30, -30, 55, -55]}
-                - sequence:
                     name: roll it off the wall
                     children:
                       - roll_off_wall: {}
@@ -94,6 +85,14 @@ subtrees:
                       - roll_off_wall: {name: roll off again}
                       - look: {}
                       - place_press: {name: pick after rolling, low_carry: false,
+                                      wall_margin: 0.0015, rope_clearance: 0.001,
+                                      yaw_offsets: [0, 30, -30, 55, -55]}
+                - sequence:
+                    name: re-lay it
+                    children:
+                      - relay: {wall_margin: 0.0015, rope_clearance: 0.001}
+                      - look: {}
+                      - place_press: {name: pick after re-laying, low_carry: false,
                                       wall_margin: 0.0015, rope_clearance: 0.001,
                                       yaw_offsets: [0, 30, -30, 55, -55]}
 
