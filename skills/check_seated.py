@@ -8,11 +8,17 @@ to one side: it rests on a lip, nudge it), misaligned or no_gasket (place it aga
 Vision: the freshly perceived gasket runs within a few millimetres of the channel at the point
 and a little before and after it (it cannot tell seated from resting on the mouth, which is
 why both tests run). Either test may be switched off.
+One more use keeps a seated point from being pressed again: `point: step` checks the current
+plan step's point by vision alone, for a press step on an open channel whose point an earlier
+pick-place step of the plan laid and seated (that step ended only when its own press after
+the jaws lifted, and a look, verified it): a reinforcing press where a fresh look still shows
+the gasket in the channel has nothing left to do (the slides press along it later; a point
+only laid, as in the zipper, is never passed this way).
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
@@ -47,6 +53,9 @@ class CheckSeated(Skill):
                                        "at seated depth with the perceived gasket farther than "
                                        "this (a rope diameter) from the point met a rim, not "
                                        "the rope: not seated by depth either")
+        point: Literal["press", "step"] = Field("press", description="what to verify: the "
+                                               "last press (/last_press), or the current plan "
+                                               "step's point by vision alone (no press)")
         end_margin: float = Field(0.02, ge=0, description="m: on an open channel, look this "
                                   "far in from the ends (the rope's cut end and the channel's "
                                   "end wall blur there)")
@@ -55,6 +64,7 @@ class CheckSeated(Skill):
 
     READS: ClassVar[dict[str, str]] = {
         bb.LAST_PRESS: "the press to verify",
+        bb.PLAN: "the current step (point: step)",
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the gasket perceived after the press",
     }
@@ -62,9 +72,17 @@ class CheckSeated(Skill):
 
     def update(self) -> Status:
         p = self.params
-        press = self.read(bb.LAST_PRESS)
+        if p.point == "step":
+            press = self.step_point()
+            if press is None:
+                return self.fail("the current step is no press at a point an earlier "
+                                 "pick-place seated", code=FailureCode.NO_PRESS)
+        else:
+            press = self.read(bb.LAST_PRESS)
         if press is None:
             return self.fail("nothing to verify: no press has run", code=FailureCode.NO_PRESS)
+        if p.point == "step":
+            p = p.model_copy(update={"depth": False})
         by_depth = by_vision = None
         details: list[str] = []
         code = FailureCode.UNSPECIFIED
@@ -115,3 +133,22 @@ class CheckSeated(Skill):
             return self.fail(f"not seated at {where}: {detail}", code=code)
         self.feedback_message = f"seated at {where}: {detail}"
         return Status.SUCCESS
+
+    def _step(self) -> bb.PickPlace | bb.Press | None:
+        plan = self.read(bb.PLAN)
+        step = plan.current if plan is not None else None
+        return step if isinstance(step, bb.PickPlace | bb.Press) else None
+
+    def step_point(self) -> bb.PressResult | None:
+        """The current press step's point as a press that measured nothing (vision checks
+        it); None unless an earlier pick-place step of the plan seated that point."""
+        plan, step, channel = self.read(bb.PLAN), self._step(), self.read(bb.CHANNEL)
+        if not isinstance(step, bb.Press) or plan is None or channel is None or channel.closed:
+            return None  # closed channels: the corner plans' presses are not measured this way
+        if not any(isinstance(e, bb.PickPlace) and e.seat and e.segment == step.segment
+                   and abs(e.channel_s - step.channel_s) < 1e-6
+                   for e in plan.steps[:plan.cursor]):
+            return None
+        u = ChannelPath.of(channel).u(step.channel_s, step.segment)
+        return bb.PressResult(channel_u=u, segment=step.segment, channel_s=step.channel_s,
+                              rim_height=channel.rim_height, reached=False)
