@@ -29,6 +29,7 @@ from bt_gasket.geometry.visibility import (
     GRIPPER_HEIGHT,
     JawTool,
     capsules_clear,
+    shadow_on,
 )
 from bt_gasket.geometry.workspace import REACHABLE, WORKSPACE
 from bt_gasket.planning import speeds
@@ -49,22 +50,66 @@ def view_capsules(tcp: Pose, tool: JawTool, arm: bool = True) -> np.ndarray | No
     ends and radius): the gripper, and the arm's links from the UR5's inverse kinematics
     (the solution nearest the home joints, the branch the arm works in). None: the arm
     cannot reach tcp there, or only near a singularity."""
+    caps, q = _capsules(tcp, tool, arm)
+    if caps is None or (q is not None and not _well_conditioned(q)):
+        return None
+    return caps
+
+
+def _gripper_radius(tool: JawTool) -> float:
     across = tool.jaw_stroke + 2 * tool.pad_thickness + GRIPPER_BODY_MARGIN
+    return math.hypot(across, GRIPPER_DEPTH) / 2
+
+
+def _well_conditioned(q: list[float]) -> bool:
+    return kin.manipulability(_CELL.arm, q) >= 2 * kin.MANIPULABILITY_MIN
+
+
+def _capsules(tcp: Pose, tool: JawTool, arm: bool) -> tuple[np.ndarray | None, list[float] | None]:
+    """view_capsules without its singularity test, and the arm's joints (None without arm):
+    the pose search tests the shadows first and the Jacobian only for a pose they clear."""
     base = np.array([tcp.x, tcp.y, tcp.z])
-    top = base + np.array([0.0, 0.0, GRIPPER_HEIGHT])
-    caps = [np.r_[base, top, math.hypot(across, GRIPPER_DEPTH) / 2]]
-    if arm:
-        c, s = math.cos(tcp.yaw), math.sin(tcp.yaw)
-        world = np.eye(4)
-        world[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _TOOL_DOWN
-        world[:3, 3] = base
-        target = _WORLD_IN_BASE @ world @ kin.rigid_inverse(kin.pose_matrix(_CELL.tcp))
-        home = arm_cell.DEFAULT_HOME_JOINTS
-        q = kin.nearest(kin.inverse_all(_CELL.arm, target, q6_free=home[5]), home)
-        if q is None or kin.manipulability(_CELL.arm, q) < 2 * kin.MANIPULABILITY_MIN:
-            return None
-        caps += [np.r_[a, b, r] for (a, b), r in zip(_CELL.segments(q), _RADII, strict=True)]
-    return np.array(caps)
+    caps = np.empty((1 + len(_RADII) if arm else 1, 7))  # rows: axis ends a, b and radius
+    caps[0, :3], caps[0, 3:6] = base, base + np.array([0.0, 0.0, GRIPPER_HEIGHT])
+    caps[0, 6] = _gripper_radius(tool)
+    if not arm:
+        return caps, None
+    c, s = math.cos(tcp.yaw), math.sin(tcp.yaw)
+    world = np.eye(4)
+    world[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ _TOOL_DOWN
+    world[:3, 3] = base
+    target = _WORLD_IN_BASE @ world @ kin.rigid_inverse(kin.pose_matrix(_CELL.tcp))
+    home = arm_cell.DEFAULT_HOME_JOINTS
+    q = kin.nearest(kin.inverse_all(_CELL.arm, target, q6_free=home[5]), home)
+    if q is None:
+        return None, None
+    for k, (a, b) in enumerate(_CELL.segments(q), start=1):
+        caps[k, :3], caps[k, 3:6] = a, b
+    caps[1:, 6] = _RADII
+    return caps, q
+
+
+def _gripper_may_clear(camera: CameraModel, xy: np.ndarray, height: float, tool: JawTool,
+                       region: np.ndarray, z: float, margin: float) -> np.ndarray:
+    """For each candidate (G, 2) at `height`, False where the gripper's capsule alone surely
+    hides a region point: capsules_clear's test for that capsule, for all candidates in one
+    pass, with 1e-9 m of slack, so a candidate it drops fails the exact test too (that test
+    includes the gripper) and the search returns what it returned without it."""
+    pts = np.asarray(region, float).reshape(-1, 2)
+    if len(xy) == 0 or len(pts) == 0:
+        return np.ones(len(xy), bool)
+    centre = np.asarray(camera.cam_to_world, float)[:3, 3]
+    ends = [np.c_[xy, np.full(len(xy), h)] for h in (height, height + GRIPPER_HEIGHT)]
+    (a, fa), (b, fb) = (shadow_on(centre, e, z) for e in ends)
+    reach = _gripper_radius(tool) * np.maximum(fa, fb) + margin
+    if not np.all(np.isfinite(reach)):
+        return np.isfinite(reach)
+    ab = b - a
+    d = pts[None, :, :] - a[:, None, :]
+    t = np.clip((d @ ab[:, :, None])[:, :, 0] / np.maximum(
+        np.einsum("gd,gd->g", ab, ab), 1e-12)[:, None], 0.0, 1.0)
+    gap = np.hypot(d[:, :, 0] - t * ab[:, None, 0], d[:, :, 1] - t * ab[:, None, 1])
+    return np.asarray(gap.min(axis=1) >= reach - 1e-9)
 
 
 def region_of(channel: bb.ChannelEstimate, gasket: bb.GasketEstimate | None) -> np.ndarray:
@@ -97,12 +142,16 @@ def look_pose(camera: CameraModel, region: np.ndarray, tcp: Pose, tool: JawTool,
     r = np.linalg.norm(grid - np.asarray(REACHABLE.base_xy), axis=1)
     grid = grid[(r >= REACHABLE.reach_min) & (r <= REACHABLE.reach_max)]
     order = np.argsort(np.linalg.norm(grid - here, axis=1), kind="stable")
-    for x, y in grid[order]:
-        if not WORKSPACE.contains(float(x), float(y), height):
+    grid = grid[order]
+    # the same candidates in the same order; those the gripper alone hides skip the arm's IK
+    may = _gripper_may_clear(camera, grid, height, tool, region, z, margin)
+    for (x, y), ok in zip(grid, may, strict=True):
+        if not ok or not WORKSPACE.contains(float(x), float(y), height):
             continue
         pose = Pose(float(x), float(y), height, tcp.yaw)
-        caps = view_capsules(pose, tool, arm)
-        if caps is not None and capsules_clear(camera, caps, region, z, margin):
+        caps, q = _capsules(pose, tool, arm)
+        if (caps is not None and capsules_clear(camera, caps, region, z, margin)
+                and (q is None or _well_conditioned(q))):
             return pose
     return None
 
