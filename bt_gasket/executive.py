@@ -58,6 +58,35 @@ class _Tracker:
         self.feedback = [""] * len(self.nodes)
         self.changes: list[events.StatusChange] = []
         self.finished: list[tuple[int, str]] = []
+        # Outside its own tick (where it is yielded and seen) a node's status changes only
+        # in its stop(): a parent halting it, a reset. With each node's stop() watched, a
+        # scan reads only the nodes stopped since the last one, not all of them (a tree of
+        # 1,300 nodes: 100-260 us a tick); None: not watching, every scan reads every node.
+        self.stopped: list[int] | None = None
+        self._full = True  # the first scan after watching reads every node
+
+    def watch(self) -> None:
+        """Note each node's stop() calls (an instance attribute over the method)."""
+        stopped: list[int] = []
+        for i, node in enumerate(self.nodes):
+            if not hasattr(node, "__dict__") or "stop" in vars(node):
+                self.unwatch()
+                return  # stop already replaced on the instance: leave it, read every node
+            method = node.stop
+
+            def stop(*args: Any, _i: int = i, _method: Any = method, **kwargs: Any) -> None:
+                stopped.append(_i)
+                _method(*args, **kwargs)
+
+            stop.watched = True  # type: ignore[attr-defined]
+            vars(node)["stop"] = stop
+        self.stopped, self._full = stopped, True
+
+    def unwatch(self) -> None:
+        for node in self.nodes:
+            if getattr(vars(node).get("stop"), "watched", False):
+                del node.stop
+        self.stopped = None
 
     def seen(self, node: Behaviour) -> None:
         i = self.index.get(id(node))
@@ -73,7 +102,17 @@ class _Tracker:
         if status is not Status.RUNNING:
             self.finished.append((i, status.name))
 
-    def scan(self) -> None:
+    def scan(self, full: bool = False) -> None:
+        if self.stopped is not None:
+            if not (full or self._full):
+                stopped = sorted(set(self.stopped))
+                self.stopped.clear()
+                for i in stopped:  # the full scan's order: by index
+                    if self.nodes[i].status is not self.last[i]:
+                        self._record(i, self.nodes[i], True)
+                return
+            self.stopped.clear()
+            self._full = False
         statuses = [node.status for node in self.nodes]
         if statuses == self.last:  # the common case: nothing was reset outside the tick
             return
@@ -138,6 +177,7 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
         if isinstance(node, Counted):
             node.used = 0
     tracker = _Tracker(nodes)
+    tracker.watch()
     for observer in observers:
         observer.start(root, nodes)
 
@@ -201,11 +241,12 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
     except KeyboardInterrupt:
         status, reason = "INTERRUPTED", "interrupted (Ctrl-C)"
     finally:
-        tracker.scan()
+        tracker.scan(full=True)
         publish()  # whatever the last (perhaps interrupted) tick did
         with _no_interrupts():
             reason = _shut_down(root, backend, reason)
-        tracker.scan()
+        tracker.scan(full=True)
+        tracker.unwatch()
         publish(halted=True)
 
     reason = "; ".join(r for r in (reason, *observer_errors) if r)
