@@ -103,7 +103,7 @@ def _gripper_may_clear(camera: CameraModel, xy: np.ndarray, height: float, tool:
     (a, fa), (b, fb) = (shadow_on(centre, e, z) for e in ends)
     reach = _gripper_radius(tool) * np.maximum(fa, fb) + margin
     if not np.all(np.isfinite(reach)):
-        return np.isfinite(reach)
+        return np.asarray(np.isfinite(reach))
     ab = b - a
     d = pts[None, :, :] - a[:, None, :]
     t = np.clip((d @ ab[:, :, None])[:, :, 0] / np.maximum(
