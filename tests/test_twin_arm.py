@@ -130,7 +130,7 @@ def test_a_ur5e_arm_follows_its_own_dh_table() -> None:
 
 def test_a_move_takes_the_robot_s_time(twin: MujocoBackend) -> None:
     """moveL at 0.2 m/s with 1.2 m/s^2: the cruise plus one ramp; without the arm, the
-    floating hand's constant speed."""
+    floating hand moves the same trapezoid."""
     run_motion(twin, MoveTo(Pose(0.0, 0.0, 0.15, 0.0), speed=0.2))
     _, took = run_motion(twin, MoveTo(Pose(0.2, 0.0, 0.15, 0.0), speed=0.2))
     assert took == pytest.approx(0.2 / 0.2 + 0.2 / 1.2, abs=0.03)
@@ -140,7 +140,7 @@ def test_a_move_takes_the_robot_s_time(twin: MujocoBackend) -> None:
         _, free = run_motion(hand, MoveTo(Pose(0.2, 0.0, 0.15, 0.0), speed=0.2))
     finally:
         hand.close()
-    assert free == pytest.approx(1.0, abs=0.03)
+    assert free == pytest.approx(0.2 / 0.2 + 0.2 / 1.2, abs=0.03)  # the same moveL trapezoid
 
 
 def test_a_turn_of_the_wrist_is_timed_at_the_joint_speed_limit(twin: MujocoBackend) -> None:

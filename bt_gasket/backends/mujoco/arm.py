@@ -54,6 +54,7 @@ from bt_gasket.backends.arm.kinematics import (
     rigid_inverse,
 )
 from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Servo, Slide
+from bt_gasket.backends.mujoco.motions import cruise_speed
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 from bt_gasket.geometry.frames import wrap_angle
@@ -278,7 +279,7 @@ class TwinArm:
             qs = self._line(here, motion.pose, "MoveTo target")
             dist = math.dist(here.position, motion.pose.position)
             duration = self._line_time(qs, dist, motion.speed)
-            return _at_speed(motion, dist, duration)
+            return _at_speed(motion, [dist], duration)
         if isinstance(motion, Home):
             home = physics.home_pose
             start, lift_time, lift_dist = here, 0.0, 0.0
@@ -301,7 +302,7 @@ class TwinArm:
             joint_speed = home_joint_speed(motion.speed, dist, dq, DEFAULT_MAX_JOINT_SPEED)
             duration = lift_time + joint_motion_time(self.model, q0, q1, joint_speed,
                                                      DEFAULT_JOINT_ACCELERATION)
-            return _at_speed(motion, lift_dist + dist, duration)
+            return _at_speed(motion, [lift_dist, dist], duration)
         if isinstance(motion, PressUntil):
             low = Pose(here.x, here.y, max(here.z - motion.max_travel, 0.0), here.yaw)
             self._line(here, low, "PressUntil lowest point")
@@ -353,11 +354,11 @@ class TwinArm:
         return max(cruise, 2 * math.sqrt(dist / acc)) if dist > 0 else cruise
 
 
-def _at_speed(motion: MoveTo | Home, dist: float, duration: float) -> MoveTo | Home:
-    """The motion with its speed lowered so the twin's constant-speed path takes duration."""
-    if dist <= 1e-9 or duration <= 0:
-        return motion
-    return dataclasses.replace(motion, speed=min(motion.speed, dist / duration))
+def _at_speed(motion: MoveTo | Home, lengths: list[float], duration: float) -> MoveTo | Home:
+    """The motion at the cruise speed at which the twin's Path (a moveL trapezoid at the
+    same acceleration over each of its segments, lengths) takes duration, the UR's time."""
+    speed = cruise_speed(lengths, duration, motion.speed, DEFAULT_MOVE_ACCELERATION)
+    return motion if speed >= motion.speed else dataclasses.replace(motion, speed=speed)
 
 
 def make_arm(name: str, channel: ChannelDef, channel_pose: Pose2D, home: Pose) -> TwinArm | None:

@@ -1,7 +1,8 @@
 """The twin's motion controllers: one control-law step per physics step, inside advance().
 
-Speeds follow the authors' UR5 code (Adebola et al., CASE 2024): moves at 0.1 m/s, presses at
-1 cm/s until the wrist force passes the threshold, slides under a z force loop. A controller
+Speeds follow the authors' UR5 code (Adebola et al., CASE 2024): moves at 0.1 m/s (each straight
+segment a moveL's trapezoid: from rest, cruise, to rest), presses at 1 cm/s until the wrist
+force passes the threshold, slides under a z force loop. A controller
 is the MotionHandle the polling skill holds; it ends in SUCCESS or FAILURE with a reason.
 Controllers take the TwinPhysics (never the backend), and limits are checked against the
 twin's ToolSpec with the checks both backends share (base.py).
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from py_trees.common import Status
 
+from bt_gasket.backends.arm.cell import DEFAULT_MOVE_ACCELERATION
 from bt_gasket.backends.base import (
     Grasp,
     Home,
@@ -39,6 +41,8 @@ if TYPE_CHECKING:
     from bt_gasket.backends.mujoco.physics import TwinPhysics
 
 YAW_RATE = 1.5  # rad/s of tool rotation during moves
+YAW_ACCELERATION = 6.0  # rad/s^2: a move's turn reaches YAW_RATE in a quarter second
+MOVE_ACCELERATION = DEFAULT_MOVE_ACCELERATION  # m/s^2, the UR's moveL default (robot.yaml)
 LIFT_Z = 0.08  # Home rises to this height before travelling
 GRASP_SETTLE = 0.25  # s the jaws get to close or open before the result is read
 JAW_TIMEOUT = 0.8  # s at most for a jaw motion
@@ -91,35 +95,109 @@ class Controller(MotionHandleBase):
         self.abort("cancelled")
 
 
+def trapezoid_time(length: float, speed: float, acceleration: float) -> float:
+    """The time to cover length from rest to rest, cruising at speed between ramps at
+    acceleration (a triangle, peaking below speed, when the length is too short to cruise)."""
+    if length <= 0:
+        return 0.0
+    if length <= speed * speed / acceleration:
+        return 2 * math.sqrt(length / acceleration)
+    return length / speed + speed / acceleration
+
+
+def trapezoid_at(t: float, length: float, speed: float, acceleration: float) -> float:
+    """The distance covered t into trapezoid_time(length, speed, acceleration)."""
+    total = trapezoid_time(length, speed, acceleration)
+    if t >= total:
+        return length
+    peak = min(speed, math.sqrt(length * acceleration))
+    ramp = peak / acceleration
+    if t <= ramp:
+        return 0.5 * acceleration * t * t
+    left = total - t
+    if left <= ramp:
+        return length - 0.5 * acceleration * left * left
+    return 0.5 * acceleration * ramp * ramp + peak * (t - ramp)
+
+
+def cruise_speed(lengths: list[float], duration: float, speed: float,
+                 acceleration: float = MOVE_ACCELERATION) -> float:
+    """The cruise speed, at most speed, at which trapezoids over lengths take duration in all:
+    what a Path must cruise at to take a robot's time (it cannot go faster than speed, and a
+    duration its ramps alone exceed comes back as the speed)."""
+    def excess(v: float) -> float:
+        return sum(trapezoid_time(d, v, acceleration) for d in lengths) - duration
+
+    total = sum(lengths)
+    if total <= 1e-12 or duration <= 0 or excess(speed) >= 0:
+        return speed
+    slow = min(total / duration, speed)  # the ramps come on top, so this is too slow
+    if excess(slow) <= 0:
+        return slow
+    fast = speed
+    for _ in range(60):  # bisection: the time falls as the speed rises, never rising again
+        mid = 0.5 * (slow + fast)
+        if excess(mid) > 0:
+            slow = mid
+        else:
+            fast = mid
+    return fast
+
+
 class Path(Controller):
-    """Follow straight segments through waypoints (x, y, z, yaw) at a speed."""
+    """Follow straight segments through waypoints (x, y, z, yaw), each as a UR moveL does:
+    from rest at acceleration, cruising at speed, back to rest at the segment's end, the yaw
+    turning in proportion. A real arm never stops dead; a step of the hand's target from full
+    speed to rest is a jerk the rope it carries cannot follow (it tore the twin's rope)."""
 
     def __init__(self, physics: TwinPhysics, waypoints: list[tuple[np.ndarray, float]],
-                 speed: float, what: str) -> None:
+                 speed: float, what: str, acceleration: float = MOVE_ACCELERATION) -> None:
         super().__init__(physics, what)
         self.speed = speed
+        self.acceleration = acceleration
         self.waypoints = list(waypoints)
         pos, yaw = physics.tool.commanded(physics.data)
         self.pos = pos
         self.yaw = yaw
+        self._segment: tuple[np.ndarray, float, np.ndarray, float, float, float] | None = None
+        self._t = 0.0  # s into the current segment
+
+    def _begin(self) -> tuple[np.ndarray, float, np.ndarray, float, float, float]:
+        """The next segment in progress units (0 to 1): its start, its offsets, and the
+        progress rate and acceleration that keep the tool within speed and acceleration and
+        the turn within YAW_RATE and YAW_ACCELERATION."""
+        target, target_yaw = self.waypoints[0]
+        delta = target - self.pos
+        dist = _norm(delta)
+        dyaw = _wrap(target_yaw - self.yaw)
+        rate, acc = math.inf, math.inf
+        if dist > 0:
+            rate, acc = self.speed / dist, self.acceleration / dist
+        if dyaw != 0:
+            rate = min(rate, YAW_RATE / abs(dyaw))
+            acc = min(acc, YAW_ACCELERATION / abs(dyaw))
+        self._t = 0.0
+        return self.pos.copy(), self.yaw, delta, dyaw, rate, acc
 
     def control(self, physics: TwinPhysics) -> None:
         budget = physics.dt
         while self.waypoints and budget > 0:
-            target, target_yaw = self.waypoints[0]
-            delta = target - self.pos
-            dist = _norm(delta)
-            dyaw = _wrap(target_yaw - self.yaw)
-            need = max(dist / self.speed, abs(dyaw) / YAW_RATE)
-            if need <= budget:
-                self.pos = target.copy()
-                self.yaw = self.yaw + dyaw
+            if self._segment is None:
+                self._segment = self._begin()
+            start, start_yaw, delta, dyaw, rate, acc = self._segment
+            left = trapezoid_time(1.0, rate, acc) if math.isfinite(rate) else 0.0
+            left -= self._t
+            if left <= budget:
+                self.pos = self.waypoints[0][0].copy()
+                self.yaw = start_yaw + dyaw
                 self.waypoints.pop(0)
-                budget -= need
+                self._segment = None
+                budget -= max(left, 0.0)
             else:
-                frac = budget / need
-                self.pos = self.pos + delta * frac
-                self.yaw = self.yaw + dyaw * frac
+                self._t += budget
+                s = trapezoid_at(self._t, 1.0, rate, acc)
+                self.pos = start + delta * s
+                self.yaw = start_yaw + dyaw * s
                 budget = 0.0
         physics.tool.command(physics.data, self.pos, self.yaw)
         # A move straight up backs away from whatever presses on the tool (a press that
