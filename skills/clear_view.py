@@ -149,4 +149,4 @@ class ClearView(MotionSkill):
             return
         if tcp.z < pose.z - 1e-3:  # straight up first: a sideways move low sweeps the channel
             yield MoveTo(Pose(tcp.x, tcp.y, pose.z, tcp.yaw), p.speed)
-        yield MoveTo(pose, p.speed)
+        yield MoveTo(pose, p.speed, joint_ok=True)  # at look height: a joint move if need be

@@ -230,7 +230,8 @@ class PickPlace(MotionSkill):
         lift, travel = self.carry_height(t)
         self._stage = "approach"
         yield self.open_jaws()
-        yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed)
+        # the travel to above the pick carries nothing: a joint move where no line goes
+        yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed, joint_ok=True)
         yield MoveTo(t.pick, p.slow_speed)
         self._stage = "grasp"
         yield Grasp()

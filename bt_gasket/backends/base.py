@@ -62,10 +62,17 @@ __all__ = [
 
 @dataclass(frozen=True)
 class MoveTo:
-    """Move the tool in a straight line to pose at speed (m/s); the gripper keeps its state."""
+    """Move the tool in a straight line to pose at speed (m/s); the gripper keeps its state.
+
+    joint_ok marks a free transit well above everything (nothing carried that a curved path
+    could drag): where the arm cannot make the straight line (out of reach on the way, a
+    singularity, the arm folding onto itself: a line past the base axis) the backend makes it
+    as a joint move (the UR's moveJ) to the same pose instead, its joint line checked as
+    Home's; a line refused for anything else, or a joint move refused too, is refused."""
 
     pose: Pose
     speed: float = 0.1
+    joint_ok: bool = False
 
 
 @dataclass(frozen=True)

@@ -39,6 +39,9 @@ MAX_SAMPLES = 4000  # a line is never checked at more samples than this
 # the reasons in a word (FailureCode values)
 REACH, JOINT_LIMIT, SINGULARITY, COLLISION = "out_of_reach", "joint_limit", "singularity", \
     "collision"
+# the refusals of a straight line that a joint move to the same target may not meet (the line
+# passes the base axis or a singularity, or folds the arm onto itself on the way)
+JOINT_MOVE_CODES = (REACH, SINGULARITY, COLLISION)
 
 
 def refusal(error: type[SafetyLimitError], message: str, code: str) -> SafetyLimitError:
@@ -214,6 +217,40 @@ class ArmChecks:
         for k in range(first + 1, n + 1):  # the first unclear sample raises its reason
             q = [a + (b - a) * k / n for a, b in zip(q0, q1, strict=True)]
             self.check_joints(q, what if k == n else f"{what} (on the way)", cartesian=False)
+
+    def joint_move(self, end: Sequence[float], current: Sequence[float], what: str,
+                   line_refusal: SafetyLimitError) -> list[float]:
+        """The joints of a moveJ to the base-frame pose end that replaces a refused moveL.
+
+        The IK solutions within the joint ranges are tried nearest current first (on the
+        first five joints: wrist 3 only turns the symmetric jaws), so the arm keeps its branch
+        where it can: the first whose joints pass the check there and whose joint line passes
+        Home's check (limits, collision with itself, the table and the cell's boxes). None:
+        refused, naming the line's reason and the nearest solution's, with the latter's code."""
+        target = pose_matrix(end) @ rigid_inverse(pose_matrix(self.tcp))
+        ranked: list[tuple[float, list[float]]] = []
+        for sol in inverse_all(self.arm, target, q6_free=float(current[5])):
+            q = shift_within(sol, current, self.joint_limits)
+            if q is not None:
+                ranked.append((max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True)),
+                               q))
+        ranked.sort(key=lambda item: item[0])
+        first: SafetyLimitError | None = None
+        try:
+            if not ranked:
+                self.solve(end, current, what)  # raises the reach or limit reason
+            for _, q in ranked:
+                try:
+                    self.check_joints(q, what)
+                    self.joint_line(current, q, what)
+                    return q
+                except SafetyLimitError as exc:
+                    first = first or exc
+            assert first is not None
+            raise first
+        except SafetyLimitError as exc:
+            raise refusal(self.error, f"{line_refusal}; as a joint move: {exc}",
+                          getattr(exc, "failure_code", COLLISION)) from None
 
     def tcp_pose(self, q: Sequence[float]) -> list[float]:
         return matrix_pose(forward(self.arm, q, self.tcp))

@@ -9,9 +9,10 @@ last motion's check solved for the point of its path nearest the hand (the branc
 on). Before a motion starts, `plan` solves its path for joints with the robot's own check
 (backends/arm/checks.py: reach, joint limits, singularity, collision with the table, base
 mount, channel and camera mount, self-collision; Home as the robot's moveJ to the home
-joints) and refuses it with the reason and its FailureCode, so nothing moves; a MoveTo or
-Home it passes is slowed to the time the UR would take (joint speeds and accelerations), so
-robot time in the twin is the robot's.
+joints, and a joint_ok MoveTo whose straight line it refuses as a moveJ too) and refuses
+it with the reason and its FailureCode, so nothing moves; a MoveTo or Home it passes is
+slowed to the time the UR would take (joint speeds and accelerations), so robot time in the
+twin is the robot's.
 The mount and the cell are robot.yaml's defaults (arm/cell.py, DEFAULT_*).
 """
 
@@ -39,7 +40,7 @@ from bt_gasket.backends.arm.cell import (
     base_in_world,
     default_boxes,
 )
-from bt_gasket.backends.arm.checks import ArmChecks
+from bt_gasket.backends.arm.checks import JOINT_MOVE_CODES, ArmChecks
 from bt_gasket.backends.arm.kinematics import (
     ARMS,
     KinematicsError,
@@ -279,8 +280,14 @@ class TwinArm:
         pos, yaw = physics.tool.commanded(physics.data)
         here = Pose(float(pos[0]), float(pos[1]), float(pos[2]), yaw)
         if isinstance(motion, MoveTo):
-            qs = self._line(here, motion.pose, "MoveTo target")
             dist = math.dist(here.position, motion.pose.position)
+            try:
+                qs = self._line(here, motion.pose, "MoveTo target")
+            except SafetyLimitError as exc:
+                if not motion.joint_ok or getattr(exc, "failure_code", None) \
+                        not in JOINT_MOVE_CODES:
+                    raise
+                return _at_speed(motion, dist, self._joint_move(motion, dist, exc))
             duration = self._line_time(qs, dist, motion.speed)
             return _at_speed(motion, dist, duration)
         if isinstance(motion, Home):
@@ -336,6 +343,19 @@ class TwinArm:
         points = (1 - u) * np.asarray(a.position) + u * np.asarray(b.position)
         self._pieces.append((points, np.asarray(qs)))
         return qs
+
+    def _joint_move(self, motion: MoveTo, dist: float, refused: SafetyLimitError) -> float:
+        """A joint_ok MoveTo whose line was refused, as the robot's moveJ (checks.joint_move):
+        its robot time, the moveJ's at the joint speed Home's would take over dist m. The
+        twin's hand still goes straight (well above everything, as Home's does); the arm's
+        joints follow the joint line, whose samples pick the branch."""
+        q0 = list(self.q)
+        q1 = self.checks.joint_move(self.base_pose(motion.pose), q0,
+                                    "MoveTo target (as a joint move)", refused)
+        self._joint_piece(q0, q1)
+        dq = max(abs(a - b) for a, b in zip(q0, q1, strict=True))
+        joint_speed = home_joint_speed(motion.speed, dist, dq, DEFAULT_MAX_JOINT_SPEED)
+        return joint_motion_time(self.model, q0, q1, joint_speed, DEFAULT_JOINT_ACCELERATION)
 
     def _joint_piece(self, q0: Sequence[float], q1: Sequence[float]) -> None:
         """A moveJ's joint line as a path piece: its samples and their world TCP points."""

@@ -45,6 +45,7 @@ from bt_gasket.backends.ur5.motions import (
     GripperMove,
     MotionContext,
     MoveHome,
+    MoveJoints,
     MoveLinear,
     PressDown,
     ServoStream,
@@ -262,9 +263,11 @@ class UR5Backend:
         state = (actual, link.joints())
         here = self.frames.to_world(actual)
         if isinstance(motion, MoveTo):
-            self.safety.move(motion, state)
+            joints = self.safety.move(motion, state)
             p = motion.pose
             self._target("MoveTo target", p.x, p.y, p.z)
+            if joints is not None:  # joint_ok, and the arm cannot make the straight line
+                return MoveJoints(ctx, joints, motion.speed)
             pose = Pose(p.x, p.y, p.z, self.frames.fold_yaw(p.yaw))
             return MoveLinear(ctx, self.frames.to_base(pose), motion.speed)
         if isinstance(motion, Home):

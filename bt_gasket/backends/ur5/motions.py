@@ -129,11 +129,13 @@ class MoveHome(UrMotion):
 
     label = "Home"
 
-    def __init__(self, ctx: MotionContext, speed: float, lift: list[float] | None = None
-                 ) -> None:
+    goal = "home"
+
+    def __init__(self, ctx: MotionContext, speed: float, lift: list[float] | None = None,
+                 q: list[float] | None = None) -> None:
         super().__init__(ctx)
         cfg = ctx.config
-        self.q = list(cfg.home_joints)
+        self.q = list(cfg.home_joints) if q is None else list(q)
         self.lift = lift
         # Home's speed is the tool's (m/s), as on the twin: the lift runs at it, and the moveJ
         # turns its widest joint in the time the tool would take straight to home at it
@@ -161,7 +163,7 @@ class MoveHome(UrMotion):
         self.joints_since = self.ctx.now()
         self.link.cmd("moveJ", self.q, self.speed, self.ctx.config.limits.joint_acceleration,
                       True)
-        self.feedback = "going home"
+        self.feedback = f"going to {self.goal}"
 
     def halt(self) -> None:
         if self.phase == "lift":
@@ -171,7 +173,7 @@ class MoveHome(UrMotion):
 
     def step(self) -> None:
         if self.elapsed() > self.timeout:
-            self.fail(f"did not reach home within {self.timeout:.1f} s")
+            self.fail(f"did not reach {self.goal} within {self.timeout:.1f} s")
             return
         if self.phase == "lift":
             assert self.lift is not None
@@ -185,10 +187,22 @@ class MoveHome(UrMotion):
         error = max(abs(a - b) for a, b in zip(self.link.joints(), self.q, strict=True))
         if not self.link.async_running():
             if error <= self.ctx.config.limits.joint_tolerance:
-                self.succeed("home", error=error)
+                self.succeed(f"reached {self.goal}" if self.goal != "home" else "home",
+                             error=error)
                 return
             if self.ctx.now() - self.joints_since > ARRIVAL_GRACE_S:
-                self.fail(f"moveJ ended {math.degrees(error):.1f} deg from home")
+                self.fail(f"moveJ ended {math.degrees(error):.1f} deg from {self.goal}")
+
+
+class MoveJoints(MoveHome):
+    """A joint_ok MoveTo whose straight line the arm cannot make: moveJ asynchronous to the
+    checked joints of its pose (safety.SafetyEnvelope.move), timed and capped as Home's."""
+
+    label = "MoveTo"
+    goal = "the target joints"
+
+    def __init__(self, ctx: MotionContext, q: list[float], speed: float) -> None:
+        super().__init__(ctx, speed, None, q)
 
 
 class PressDown(UrMotion):

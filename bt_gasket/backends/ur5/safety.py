@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from bt_gasket.backends.arm.checks import JOINT_MOVE_CODES
 from bt_gasket.backends.base import (
     Grasp,
     Home,
@@ -66,7 +67,9 @@ class SafetyEnvelope:
                                    f"from the robot's base, beyond the UR5's {UR5_REACH_M} m "
                                    "reach")
 
-    def move(self, motion: MoveTo, here: Here = None) -> None:
+    def move(self, motion: MoveTo, here: Here = None) -> list[float] | None:
+        """Check a MoveTo; None for a moveL, or for a joint_ok one whose straight line the arm
+        cannot make, the checked moveJ joints (ArmChecks.joint_move)."""
         p = motion.pose
         if not math.isfinite(p.yaw):
             raise SafetyLimitError(f"MoveTo yaw {p.yaw} is not a finite angle")
@@ -77,8 +80,16 @@ class SafetyEnvelope:
         if not tilt <= TOOL_CONE_DEG:
             raise SafetyLimitError(f"MoveTo yaw {p.yaw:g} rad gives a tool tilted {tilt:.1f} "
                                    f"deg from straight down (at most {TOOL_CONE_DEG:g} deg)")
-        if here is not None:
+        if here is None:
+            return None
+        try:
             self.joint_space.line(here[0], target, here[1], "MoveTo target")
+        except SafetyLimitError as exc:
+            if not motion.joint_ok or getattr(exc, "failure_code", None) not in JOINT_MOVE_CODES:
+                raise
+            return self.joint_space.joint_move(target, here[1], "MoveTo target (as a joint move)",
+                                               exc)
+        return None
 
     def home(self, motion: Home, here: Here = None, lift: list[float] | None = None) -> None:
         """Home's joints, and on the way there: a straight lift first when given, then moveJ."""
