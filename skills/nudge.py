@@ -85,7 +85,8 @@ class Nudge(MotionSkill):
             raise NudgeRefused("the gasket lies where the jaws would come down to push it")
         self.feedback_message = f"nudge {1000 * offset:+.1f} mm off-centre gasket"
         yield Release(width=0.0)
-        yield MoveTo(Pose(float(a[0]), float(a[1]), z + 0.025, yaw), speeds.TRAVEL)
+        yield MoveTo(Pose(float(a[0]), float(a[1]), z + 0.025, yaw), speeds.TRAVEL,
+                     joint_ok=True)  # the travel there: nothing carried
         yield MoveTo(Pose(float(a[0]), float(a[1]), z, yaw), p.speed)
         yield MoveTo(Pose(float(b[0]), float(b[1]), z, yaw), p.speed)
         yield MoveTo(Pose(float(b[0]), float(b[1]), z + 0.025, yaw), speeds.NEAR)

@@ -103,7 +103,7 @@ class Press(MotionSkill):
         self.result = bb.PressResult(channel_u=u, segment=seg, channel_s=s, rim_height=rim,
                                   reached=False)
         yield Release(width=p.jaw_width)
-        yield MoveTo(above, speeds.TRAVEL)
+        yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
         start = p.approach
         if p.slow_above is not None and p.slow_above < p.approach:
             start = p.slow_above

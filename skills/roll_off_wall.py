@@ -87,7 +87,7 @@ class RollOffWall(pick_place.PickPlace):
         above = Pose(float(start[0]), float(start[1]), top + p.height, yaw)
         self._stage = "feel"
         yield Release(width=0.0)
-        yield MoveTo(above, speeds.TRAVEL)
+        yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
         yield MoveTo(above.moved(dz=p.feel_from - p.height), speeds.NEAR)
         info = yield PressUntil(force_n=p.down_force, max_travel=p.feel_from + p.feel_depth,
                                 speed=speeds.PRESS_CONTACT)
