@@ -129,7 +129,8 @@ class MoveHome(UrMotion):
 
     label = "Home"
 
-    goal = "home"
+    goal = "home"  # in the feedback
+    arrived = "home"
 
     def __init__(self, ctx: MotionContext, speed: float, lift: list[float] | None = None,
                  q: list[float] | None = None) -> None:
@@ -163,7 +164,7 @@ class MoveHome(UrMotion):
         self.joints_since = self.ctx.now()
         self.link.cmd("moveJ", self.q, self.speed, self.ctx.config.limits.joint_acceleration,
                       True)
-        self.feedback = f"going to {self.goal}"
+        self.feedback = f"going {self.goal}" if self.goal == "home" else f"going to {self.goal}"
 
     def halt(self) -> None:
         if self.phase == "lift":
@@ -187,8 +188,7 @@ class MoveHome(UrMotion):
         error = max(abs(a - b) for a, b in zip(self.link.joints(), self.q, strict=True))
         if not self.link.async_running():
             if error <= self.ctx.config.limits.joint_tolerance:
-                self.succeed(f"reached {self.goal}" if self.goal != "home" else "home",
-                             error=error)
+                self.succeed(self.arrived, error=error)
                 return
             if self.ctx.now() - self.joints_since > ARRIVAL_GRACE_S:
                 self.fail(f"moveJ ended {math.degrees(error):.1f} deg from {self.goal}")
@@ -200,6 +200,7 @@ class MoveJoints(MoveHome):
 
     label = "MoveTo"
     goal = "the target joints"
+    arrived = "reached the target joints (a moveJ: the straight line was refused)"
 
     def __init__(self, ctx: MotionContext, q: list[float], speed: float) -> None:
         super().__init__(ctx, speed, None, q)
