@@ -75,7 +75,7 @@ class TriedInVain(Skill):
         closed = bool(getattr(self.read(bb.CHANNEL), "closed", False))
         gaps = [abs(s - f) for f in memory.places.get(self.params.what, [])]
         if closed:  # the perimeter wraps: its start and end are one place
-            gaps = [min(g, length - g) for g in gaps]
+            gaps = [min(g % length, length - g % length) for g in gaps]
         if gaps and min(gaps) <= self.params.within:
             self.feedback_message = (f"{self.params.what} failed {1000 * min(gaps):.0f} mm "
                                      f"from here (s {1000 * s:.0f} mm)")
