@@ -5,10 +5,12 @@ curved channel a rope along the arc barely rolls (about 1.5 mm a roll on the twi
 rolls and the pick after them cost about 28 s of robot time and leave the pick as blocked as
 before, chain after chain. `note_in_vain` ends such a way out: when the pick after it still
 failed with the code given, it writes the current point's channel arc length under the way
-out's name on /tried_in_vain. `tried_in_vain` is the condition before it: SUCCESS when that
-way out already failed within `within` metres of the current point in this run, so the tree
-goes straight on to the next way out there, and still tries it first anywhere else. The
-blackboard is cleared at the start of every run, so the memory is the run's own.
+out's name on /tried_in_vain. `tried_in_vain` is the condition that reads it: SUCCESS when
+that way out already failed within `within` metres of the current point in this run, so the
+tree tries another way out first there (wall_escape: the re-lay before the rolls; the rolls
+still follow if it fails, as they are then the only move that changes the rope) and keeps the
+usual order anywhere else. The blackboard is cleared at the start of every run, so the memory
+is the run's own.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ class _What(BaseModel):
 
 class TriedInVain(Skill):
     """SUCCESS when the way out `what` already failed within `within` m (channel arc length)
-    of the current point in this run, so the tree skips it there; FAILURE otherwise."""
+    of the current point in this run (another way out goes first there); FAILURE otherwise."""
 
     class Params(_What):
         within: float = Field(0.04, gt=0, le=0.5, description="m of channel arc length either "

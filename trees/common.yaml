@@ -60,11 +60,12 @@ subtrees:
   wall_escape:
     doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the
       jaws turned to lie along the wall, a narrower opening, the pads tight to the wall, the
-      rope rolled off the wall with the closed jaws (twice, looking after each; skipped within
-      4 cm of a place where rolls already left the pick wall-blocked in this run, as a rope
-      along an arc barely rolls), the rope picked further along and re-laid; each then picks
-      again, and presses the point before the jaws lift (a rope released beside the wall
-      springs back to it)
+      rope rolled off the wall with the closed jaws (twice, looking after each), the rope
+      picked further along and re-laid; each then picks again, and presses the point before
+      the jaws lift (a rope released beside the wall springs back to it). Within 4 cm of a
+      place where rolls already left the pick wall-blocked in this run (a rope along an arc
+      barely rolls) the re-lay is tried before the rolls; the rolls still follow if it fails,
+      as they are then the only move that changes the rope
     tree:
       sequence:
         name: off the wall
@@ -80,11 +81,17 @@ subtrees:
                                 wall_margin: 0.0015, rope_clearance: 0.001,
                                 yaw_offsets: [0, 30, -30, 55, -55]}
                 - sequence:
+                    name: re-lay first where rolls failed
+                    children:
+                      - tried_in_vain: {what: roll, within: 0.04}
+                      - relay: {name: re-lay first, wall_margin: 0.0015, rope_clearance: 0.001}
+                      - look: {}
+                      - place_press: {name: pick after re-laying first, low_carry: false,
+                                      wall_margin: 0.0015, rope_clearance: 0.001,
+                                      yaw_offsets: [0, 30, -30, 55, -55]}
+                - sequence:
                     name: roll it off the wall
                     children:
-                      - inverter:
-                          name: rolls not yet in vain here
-                          child: {tried_in_vain: {what: roll, within: 0.04}}
                       - roll_off_wall: {}
                       - look: {}
                       - roll_off_wall: {name: roll off again}
