@@ -1,5 +1,5 @@
-"""A wall escape that learns within the run (issue 16): rolls that left a pick wall-blocked
-are not repeated near the same place, and are still tried first anywhere else.
+"""A wall escape that learns within the run (issue 16): near a place where rolls left a pick
+wall-blocked, the re-lay goes before them; anywhere else the rolls are still tried first.
 
 The twin test runs the shipped `pick` subtree (and its `wall_escape`) three times in one run
 on a rope laid along the curved channel's outer wall, where a roll barely moves it; the
@@ -49,7 +49,7 @@ def said(node: py_trees.behaviour.Behaviour) -> dict[str, str]:
 
 
 @pytest.mark.twin
-def test_rolls_that_failed_here_are_skipped_here_and_still_tried_far_away() -> None:
+def test_where_rolls_failed_the_relay_goes_first_and_far_away_the_rolls_still_do() -> None:
     tree = ("version: 1\ninclude: [common.yaml]\nroot:\n  sequence:\n    children:\n"
             "      - look_all: {}\n      - plan: {strategy: binary}\n"
             "      - failure_is_success: {name: first, child: {pick: {}}}\n"
@@ -63,22 +63,26 @@ def test_rolls_that_failed_here_are_skipped_here_and_still_tried_far_away() -> N
     assert result.status == "SUCCESS", result.reason
     first, here, far = (next(n for n in root.iterate() if n.name == name)
                         for name in ("first", "again here", "far away"))
-    # the plan's first point (s 1/2) is blocked by the wall: the rolls run, the pick after
-    # them is still blocked, and the run notes it
+    # the plan's first point (s 1/2) is blocked by the wall: the rolls run first, the pick
+    # after them is still blocked, and the run notes it
     one = said(first)
     assert "PickBlocked" in one["pick tight to the wall"], one
+    assert one["tried_in_vain"].startswith("roll not yet failed near"), one
+    assert one["re-lay first"] == "", one
     assert one["roll_off_wall"].startswith("dragged the rope"), one
     assert "PickBlocked" in one["pick after rolling"], one
     assert one["note_in_vain"].startswith("roll in vain at s"), one
-    # the same point again: no roll, straight to the re-lay
+    # the same point again: the re-lay goes first (here it cannot pick either, so the rolls,
+    # the only move left that changes the rope, still follow)
     two = said(here)
     assert "PickBlocked" in two["pick tight to the wall"], two
     assert two["tried_in_vain"].startswith("roll failed 0 mm from here"), two
-    assert two["roll_off_wall"] == "" and two["pick after rolling"] == "", two
-    assert two["relay"] != "", two
+    assert two["re-lay first"] != "", two
+    assert two["roll_off_wall"].startswith("dragged the rope"), two
     # the next point (s 1/4, a quarter of the channel away): the rolls come first again
     three = said(far)
     assert three["tried_in_vain"].startswith("roll not yet failed near"), three
+    assert three["re-lay first"] == "", three
     assert three["roll_off_wall"].startswith("dragged the rope"), three
 
 
