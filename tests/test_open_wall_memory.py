@@ -1,8 +1,9 @@
 """A wall escape that learns within the run (issue 16): near a place where rolls left a pick
 wall-blocked, the re-lay goes before them; anywhere else the rolls are still tried first.
 
-The twin test runs the shipped `pick` subtree (and its `wall_escape`) three times in one run
-on a rope laid along the curved channel's outer wall, where a roll barely moves it; the
+The twin test runs the shipped `pick` subtree (and its `wall_escape`) twice at one point in
+one run on a rope laid along the curved channel's outer wall, where a roll barely moves it,
+then asks the condition at the plan's next point; the
 condition tests tick `tried_in_vain` / `note_in_vain` from the tree loader on a blackboard
 set up for them.
 """
@@ -55,7 +56,7 @@ def test_where_rolls_failed_the_relay_goes_first_and_far_away_the_rolls_still_do
             "      - failure_is_success: {name: first, child: {pick: {}}}\n"
             "      - failure_is_success: {name: again here, child: {pick: {}}}\n"
             "      - next_step: {}\n"
-            "      - failure_is_success: {name: far away, child: {pick: {}}}\n")
+            "      - inverter: {name: far away, child: {tried_in_vain: {what: roll}}}\n")
     root = load_tree_string(tree, base=str(TREES))
     with MujocoBackend("curved", 0, channel_pose=(0.0, 0.0, 0.0), params=PARAMS,
                        gasket_xy=along_the_curved_wall()) as twin:
@@ -79,11 +80,11 @@ def test_where_rolls_failed_the_relay_goes_first_and_far_away_the_rolls_still_do
     assert two["tried_in_vain"].startswith("roll failed 0 mm from here"), two
     assert two["re-lay first"] != "", two
     assert two["roll_off_wall"].startswith("dragged the rope"), two
-    # the next point (s 1/4, a quarter of the channel away): the rolls come first again
-    three = said(far)
-    assert three["tried_in_vain"].startswith("roll not yet failed near"), three
-    assert three["re-lay first"] == "", three
-    assert three["roll_off_wall"].startswith("dragged the rope"), three
+    # the next point (s 1/4, a quarter of the channel away) is not where the rolls failed,
+    # so there the rolls keep their place before the re-lay (at s 1/4 this rope is then
+    # picked tight to the wall, before either is needed)
+    assert far.status == py_trees.common.Status.SUCCESS
+    assert far.children[0].feedback_message.startswith("roll not yet failed near"), far
 
 
 # --- the condition and the note on their own -------------------------------------------------
