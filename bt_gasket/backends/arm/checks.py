@@ -26,9 +26,9 @@ from bt_gasket.backends.arm.kinematics import (
     manipulability,
     matrix_pose,
     nearest,
+    on_branch,
     pose_matrix,
     rigid_inverse,
-    shift_within,
 )
 from bt_gasket.errors import SafetyLimitError
 
@@ -153,14 +153,9 @@ class ArmChecks:
                 and float(np.abs(there[:3, :3] - a[:3, :3]).max()) < 1e-2):
             return list(current)
         target = a @ rigid_inverse(pose_matrix(self.tcp))
-        best, best_cost = list(current), math.inf
-        for sol in inverse_all(self.arm, target, q6_free=float(current[5])):
-            q = shift_within(sol, current, self.joint_limits)
-            cost = math.inf if q is None else max(
-                abs(x - c) for x, c in zip(q[:5], current[:5], strict=True))
-            if q is not None and cost < best_cost:
-                best, best_cost = q, cost
-        return best  # none: the walk words the reach reason at the first sample
+        ranked = on_branch(inverse_all(self.arm, target, q6_free=float(current[5])), current,
+                           self.joint_limits)
+        return ranked[0] if ranked else list(current)  # none: the walk words the reason
 
     def _branch_path(self, a: np.ndarray, b: np.ndarray, n: int, flange: np.ndarray,
                      current: Sequence[float], max_step: float) -> tuple[np.ndarray, int]:
@@ -228,18 +223,13 @@ class ArmChecks:
         Home's check (limits, collision with itself, the table and the cell's boxes). None:
         refused, naming the line's reason and the nearest solution's, with the latter's code."""
         target = pose_matrix(end) @ rigid_inverse(pose_matrix(self.tcp))
-        ranked: list[tuple[float, list[float]]] = []
-        for sol in inverse_all(self.arm, target, q6_free=float(current[5])):
-            q = shift_within(sol, current, self.joint_limits)
-            if q is not None:
-                ranked.append((max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True)),
-                               q))
-        ranked.sort(key=lambda item: item[0])
+        ranked = on_branch(inverse_all(self.arm, target, q6_free=float(current[5])), current,
+                           self.joint_limits)
         first: SafetyLimitError | None = None
         try:
             if not ranked:
                 self.solve(end, current, what)  # raises the reach or limit reason
-            for _, q in ranked:
+            for q in ranked:
                 try:
                     self.check_joints(q, what)
                     self.joint_line(current, q, what)

@@ -218,6 +218,20 @@ def nearest(solutions: Sequence[Sequence[float]], current: Sequence[float],
     return best
 
 
+def on_branch(solutions: Sequence[Sequence[float]], current: Sequence[float],
+              ranges: Sequence[tuple[float, float]]) -> list[list[float]]:
+    """The solutions shifted within ranges (shift_within), nearest current first on the first
+    five joints: wrist 3 only turns the tool about its axis (the twin's symmetric jaws fold a
+    yaw at 90 degrees by half a turn), which is no change of branch. Ties keep their order."""
+    ranked: list[tuple[float, list[float]]] = []
+    for sol in solutions:
+        q = shift_within(sol, current, ranges)
+        if q is not None:
+            ranked.append((max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True)), q))
+    ranked.sort(key=lambda item: item[0])
+    return [q for _, q in ranked]
+
+
 def inverse(arm: ArmModel, pose: Sequence[float], current: Sequence[float],
             tcp: Sequence[float] | None = None) -> list[float]:
     """Joints putting the TCP at a ur_rtde base-frame pose, nearest current; or KinematicsError."""

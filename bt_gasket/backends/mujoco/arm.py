@@ -50,9 +50,9 @@ from bt_gasket.backends.arm.kinematics import (
     inverse_all,
     joint_motion_time,
     matrix_pose,
+    on_branch,
     pose_matrix,
     rigid_inverse,
-    shift_within,
 )
 from bt_gasket.backends.base import Home, Motion, MoveTo, Pose, PressUntil, Servo, Slide
 from bt_gasket.backends.mujoco.motions import cruise_speed
@@ -244,18 +244,10 @@ class TwinArm:
         sols = inverse_all(self.model, target, q6_free=float(current[5]))
         if not sols:  # the reach reason, worded as the robot's
             return inverse(self.model, self.base_pose(pose), current, self.tcp)
-        best: list[float] = []
-        best_cost = math.inf
-        for sol in sols:
-            q = shift_within(sol, current, self.checks.joint_limits)
-            if q is None:
-                continue
-            cost = max(abs(x - c) for x, c in zip(q[:5], current[:5], strict=True))
-            if cost < best_cost:
-                best, best_cost = q, cost
-        if not best:  # only where the elbow would pass +-pi: the robot's reason
+        ranked = on_branch(sols, current, self.checks.joint_limits)
+        if not ranked:  # only where the elbow would pass +-pi: the robot's reason
             return inverse(self.model, self.base_pose(pose), current, self.tcp)
-        return best
+        return ranked[0]
 
     def flange_world(self, q: Sequence[float] | None = None) -> np.ndarray:
         return self.base @ frames(self.model, self.q if q is None else q)[-1]
