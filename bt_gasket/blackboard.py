@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, PrivateAttr
+from pydantic_core import PydanticCustomError
 
 from bt_gasket.geometry.channels import ChannelKind
 
@@ -92,6 +93,17 @@ def failure_code(value: object) -> FailureCode:
     close = difflib.get_close_matches(str(value).lower(), names, n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]}?)" if close else ""
     raise ValueError(f"unknown failure code {value!r}{hint}; allowed: {', '.join(names)}")
+
+
+def failure_codes_param(value: object) -> FailureCode | list[FailureCode]:
+    """A skill's code param (a code or a list) as FailureCodes, for a `mode="before"` field
+    validator: a typo is a load error naming the nearest code, not a branch that never runs."""
+    try:
+        if isinstance(value, list):
+            return [failure_code(v) for v in value]
+        return failure_code(value)
+    except ValueError as exc:  # without pydantic's "Value error, " before the message
+        raise PydanticCustomError("failure_code", "{why}", {"why": str(exc)}) from None
 
 
 def _as_points(value: object) -> np.ndarray:

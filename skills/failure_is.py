@@ -6,7 +6,6 @@ from typing import ClassVar
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field, field_validator
-from pydantic_core import PydanticCustomError
 
 from bt_gasket import blackboard as bb
 from bt_gasket.blackboard import FailureCode
@@ -23,13 +22,7 @@ class FailureIs(Skill):
         @field_validator("code", mode="before")
         @classmethod
         def _known(cls, value: object) -> object:
-            """A typo is a load error naming the nearest code, not a branch that never runs."""
-            try:
-                if isinstance(value, list):
-                    return [bb.failure_code(v) for v in value]
-                return bb.failure_code(value)
-            except ValueError as exc:  # without pydantic's "Value error, " before the message
-                raise PydanticCustomError("failure_code", "{why}", {"why": str(exc)}) from None
+            return bb.failure_codes_param(value)
 
     params: Params
 

@@ -19,7 +19,6 @@ from typing import ClassVar
 
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field, field_validator
-from pydantic_core import PydanticCustomError
 
 from bt_gasket import blackboard as bb
 from bt_gasket.blackboard import FailureCode
@@ -97,12 +96,7 @@ class NoteInVain(Skill):
         @field_validator("code", mode="before")
         @classmethod
         def _known(cls, value: object) -> object:
-            """A typo is a load error naming the nearest code, as failure_is has it."""
-            values = value if isinstance(value, list) else [value]
-            try:
-                return [bb.failure_code(v) for v in values]
-            except ValueError as exc:
-                raise PydanticCustomError("failure_code", "{why}", {"why": str(exc)}) from None
+            return bb.failure_codes_param(value if isinstance(value, list) else [value])
 
     params: Params
     READS: ClassVar[dict[str, str]] = {
