@@ -83,6 +83,11 @@ class ReachableArea:
 
 REACHABLE = ReachableArea()
 
+# The robot's mount plate about the base axis (REACHABLE.base_xy): solid down to the table, so
+# a rope can lie against it but never under it (the twin's arm makes it solid too).
+MOUNT_RADIUS = 0.09
+MOUNT_HEIGHT = 0.018
+
 # Every commanded TCP target must lie in this box: the reachable rectangle, the home pose on
 # the robot's side, and from just below the table (a press may end on it) to 0.45 m up.
 WORKSPACE = Workspace(xmin=-0.50, xmax=0.50, ymin=-0.45, ymax=0.35, zmin=-0.01, zmax=0.45)

@@ -17,6 +17,7 @@ from bt_gasket.blackboard import ChannelEstimate, GasketEstimate
 from bt_gasket.geometry import GasketSpec, Pose2D, channel_def
 from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.paths import resample
+from bt_gasket.geometry.workspace import MOUNT_HEIGHT, MOUNT_RADIUS, REACHABLE
 from bt_gasket.perception import skeleton as sk
 from bt_gasket.perception.channel import pixel_scale
 from bt_gasket.perception.colours import frame_colours
@@ -253,6 +254,9 @@ def _hidden_end(path_px: np.ndarray, seg: Segmentation, camera: CameraModel,
     marks = landmark_places(camera)
     if marks is not None:
         suspect &= ~marks
+    # nor is one lying against the robot's mount: it is solid down to the table (the ends of
+    # a rope dragged against the base were refused as hidden from every look)
+    suspect &= ~robot_mount_place(camera)
     h, w = suspect.shape
     radius = max(2.0, diameter_px / 2)
     look = max(3, round(diameter_px))
@@ -291,6 +295,22 @@ def to_world(path_px: np.ndarray, camera: CameraModel, spec: GasketSpec,
     rows = np.clip(np.rint(path_px[:, 1]).astype(int), 0, camera.height - 1)
     on_rim = camera.pixel_to_table(path_px, camera.table_z + channel.rim_height)
     return np.where(over[rows, cols][:, None], on_rim, on_table)
+
+
+def robot_mount_place(camera: CameraModel, grow_px: int = 2) -> np.ndarray:
+    """Boolean image of the top face of the robot's mount (grown a little): nothing lies
+    under it, so a rope end that meets it is the rope's end."""
+    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    bx, by = REACHABLE.base_xy
+    ring = np.column_stack([bx + MOUNT_RADIUS * np.cos(angles), by + MOUNT_RADIUS * np.sin(angles),
+                            np.full(len(angles), camera.table_z + MOUNT_HEIGHT)])
+    mask = np.zeros((camera.height, camera.width), np.uint8)
+    px = camera.world_to_pixel(ring)
+    if np.all(np.isfinite(px)):
+        cv2.fillPoly(mask, [np.rint(px).astype(np.int32)], 1)
+        if grow_px:
+            mask = cv2.dilate(mask, np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8))
+    return mask.astype(bool)
 
 
 def _footprint(channel: ChannelEstimate, camera: CameraModel) -> np.ndarray:

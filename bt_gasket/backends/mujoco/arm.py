@@ -59,6 +59,7 @@ from bt_gasket.backends.mujoco.motions import cruise_speed
 from bt_gasket.errors import SafetyLimitError
 from bt_gasket.geometry.channels import ChannelDef, Pose2D
 from bt_gasket.geometry.frames import wrap_angle
+from bt_gasket.geometry.workspace import MOUNT_RADIUS
 
 if TYPE_CHECKING:
     import mujoco
@@ -159,11 +160,21 @@ class TwinArm:
     # --- the scene ---------------------------------------------------------------------------
 
     def mjcf(self) -> str:
-        """The arm's bodies for the worldbody: the mount, one mocap capsule per link, the flange."""
+        """The arm's bodies for the worldbody: the mount, one mocap capsule per link, the flange.
+
+        The mount and the base housing (the link below joint 1, which turns about its own
+        axis, so it never moves) are solid: a rope dragged against the robot stops at its
+        side, as on a real table, instead of sliding under it out of the camera's sight.
+        The moving links stay visual (kinematic puppets posed only for renders)."""
         bx, by, bz = self.base[:3, 3]
-        parts = [f'<geom name="arm_mount" class="visual" type="cylinder" '
-                 f'pos="{bx:.4f} {by:.4f} {bz / 2:.4f}" size="0.09 {max(bz / 2, 1e-3):.4f}" '
-                 f'rgba="{JOINT_RGBA}"/>']
+        base_r = LINKS[0][1]
+        housing = float(self.model.d[0]) / 2  # half the base housing's height: mount to joint 2
+        parts = [f'<geom name="arm_mount" type="cylinder" '
+                 f'pos="{bx:.4f} {by:.4f} {bz / 2:.4f}" size="{MOUNT_RADIUS} '
+                 f'{max(bz / 2, 1e-3):.4f}" rgba="{JOINT_RGBA}"/>',
+                 f'<geom name="arm_base_housing" type="cylinder" group="3" rgba="0 0 0 0" '
+                 f'pos="{bx:.4f} {by:.4f} {bz + housing:.4f}" size="{base_r:.4f} '
+                 f'{housing:.4f}"/>']
         for i, ((name, radius), half) in enumerate(zip(LINKS, self.half_lengths, strict=True)):
             rgba = JOINT_RGBA if name in ("shoulder", "elbow", "wrist 1", "wrist 2") else LINK_RGBA
             geom = "arm_" + name.replace(" ", "_")
