@@ -1,0 +1,60 @@
+"""The gasket beside the robot: the twin's mount is solid, and a rope end against it is seen.
+
+A rope dragged against the UR5's base used to slide under its (visual) mount, where every
+look found its end "hidden under an object" (Binary+ straight seed 302 of the seventh stop
+gave up after 6 re-plans). Scenes are built for it through the backend: a rope dropped across
+the mount's edge, and a rope lying with its end against the mount.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bt_gasket.backends.mujoco import MujocoBackend
+from bt_gasket.backends.mujoco.params import TwinParams
+from bt_gasket.geometry.workspace import MOUNT_HEIGHT, MOUNT_RADIUS, REACHABLE
+from bt_gasket.perception import perceive_scene
+
+pytestmark = pytest.mark.twin
+
+ROPE = TwinParams().rope
+BASE = np.asarray(REACHABLE.base_xy)
+CHANNEL_POSE = (0.15, 0.15, 0.3)  # clear of every rope below
+
+
+def radial_rope(start: float, angle: float) -> np.ndarray:
+    """A straight rope pointing away from the base axis, its near end `start` m from it."""
+    direction = np.array([math.sin(angle), math.cos(angle)])
+    s = np.linspace(start, start + ROPE.length, ROPE.vertices)
+    return BASE + s[:, None] * direction
+
+
+def test_a_rope_dropped_across_the_mount_rests_on_it_not_under_it() -> None:
+    xy = radial_rope(0.05, 0.3)  # its first vertices over the mount plate
+    with MujocoBackend("straight", 0, arm="ur5", channel_pose=CHANNEL_POSE, gasket_xy=xy,
+                       gasket_z=0.04) as twin:
+        v = twin.truth().vertices
+    over = np.linalg.norm(v[:, :2] - BASE, axis=1) < MOUNT_RADIUS
+    assert over.any()  # the scene is the one meant: part of the rope over the mount
+    # on the plate's top face (the rope's radius above it), never down on the table beneath
+    assert v[over, 2].min() > MOUNT_HEIGHT + 0.5 * ROPE.radius
+
+
+@pytest.mark.parametrize("angle", [0.0, -0.15, -0.3])
+def test_a_rope_end_against_the_mount_is_perceived_where_it_ends(angle: float) -> None:
+    xy = radial_rope(MOUNT_RADIUS + ROPE.radius + 0.002, angle)
+    with MujocoBackend("straight", 0, arm="ur5", channel_pose=CHANNEL_POSE,
+                       gasket_xy=xy) as twin:
+        frame, truth = twin.capture("overhead"), twin.truth()
+    near = np.linalg.norm(truth.vertices[:, :2] - BASE, axis=1).min()
+    assert near < MOUNT_RADIUS + ROPE.radius + 0.01  # it still lies against the mount
+    result = perceive_scene(frame)
+    assert result.errors == ()
+    ends = truth.vertices[[0, -1], :2]
+    seen = result.gasket.estimate.endpoints
+    gap = min(np.linalg.norm(seen - ends, axis=1).max(),
+              np.linalg.norm(seen[::-1] - ends, axis=1).max())
+    assert gap < 0.006
