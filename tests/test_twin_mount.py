@@ -58,3 +58,30 @@ def test_a_rope_end_against_the_mount_is_perceived_where_it_ends(angle: float) -
     gap = min(np.linalg.norm(seen - ends, axis=1).max(),
               np.linalg.norm(seen[::-1] - ends, axis=1).max())
     assert gap < 0.006
+
+
+def test_the_tree_looks_from_home_and_perceives_a_rope_lying_against_the_mount() -> None:
+    import py_trees
+
+    from bt_gasket import blackboard as bb
+    from bt_gasket.backends.base import Status
+    from bt_gasket.executive import run_tree
+    from bt_gasket.tree import load_tree_string
+
+    backend = MujocoBackend("straight", 0, arm="ur5", channel_pose=CHANNEL_POSE,
+                            gasket_xy=radial_rope(MOUNT_RADIUS + ROPE.radius + 0.002, -0.15))
+    root = load_tree_string("version: 1\ninclude: [common.yaml]\nroot:\n  look_all: {}\n",
+                            file="<test>", base="trees")
+    try:
+        result = run_tree(root, backend, time_limit=60)
+        assert result.status == "SUCCESS", result.reason
+        # the selector and its first look share the name: both succeeded (channel and the
+        # whole gasket at the first try, no fall-back to a partial or a kept estimate)
+        assert [n.status for n in root.iterate() if n.name == "perceive"] == [Status.SUCCESS] * 2
+        est = py_trees.blackboard.Blackboard.get(bb.GASKET)
+        truth = backend.truth().vertices[:, :2]
+        gaps = np.linalg.norm(est.centreline[:, None, :] - truth[None, :, :], axis=2).min(axis=1)
+        assert float(gaps.max()) < 0.01
+        assert est.length == pytest.approx(ROPE.length, rel=0.05)
+    finally:
+        backend.close()
