@@ -306,11 +306,11 @@ def robot_mount_place(camera: CameraModel, grow_px: int = 2) -> np.ndarray:
                             np.full(len(angles), camera.table_z + MOUNT_HEIGHT)])
     mask = np.zeros((camera.height, camera.width), np.uint8)
     px = camera.world_to_pixel(ring)
-    if np.all(np.isfinite(px)):
-        cv2.fillPoly(mask, [np.rint(px).astype(np.int32)], 1)
-        if grow_px:
-            mask = cv2.dilate(mask, np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8))
-    return mask.astype(bool)
+    if not np.all(np.isfinite(px)):
+        return mask.astype(bool)
+    cv2.fillPoly(mask, [np.rint(px).astype(np.int32)], 1)
+    grown = cv2.dilate(mask, np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8))
+    return np.asarray(grown, dtype=bool)
 
 
 def _footprint(channel: ChannelEstimate, camera: CameraModel) -> np.ndarray:
