@@ -5,7 +5,9 @@ choices decide most picks (on the twin, jaws landing on the wall caused most mis
 gasket point lying beside the channel body is picked a little further along the gasket, where
 the open jaws clear the wall, and the place point moves by the same arc length; the grasp
 height follows where the point lies (table, channel top, or already in the mouth). The
-geometry of both is bt_gasket.planning.grasp.
+geometry of both is bt_gasket.planning.grasp. Every pose it sends stays inside the workspace
+box: a rope point past the box's edge is passed over for the nearest one inside, as a wall is,
+and a channel point outside the box fails the step (code out_of_reach) before any motion.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
 from bt_gasket.blackboard import FailureCode
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
 from bt_gasket.geometry.paths import Polyline, covered
+from bt_gasket.geometry.workspace import WORKSPACE, Workspace
 from bt_gasket.planning import speeds
 from bt_gasket.planning.channel_path import (
     ChannelPath,
@@ -35,6 +38,7 @@ from bt_gasket.planning.channel_path import (
 from bt_gasket.planning.grasp import (
     ROPE_CLEARANCE,
     Gripper,
+    PlaceOutOfBox,
     find_pick,
     jaw_clearance,
     may_stand_raised,
@@ -59,6 +63,8 @@ class PickPlaceParams(BaseModel):
     wall_margin: float = Field(0.004, ge=0, description="m: extra room kept from the wall")
     rope_clearance: float = Field(ROPE_CLEARANCE, ge=0, description="m: an open jaw offset "
                                   "across the rope keeps this far from the rope's surface")
+    edge_margin: float = Field(0.002, ge=0, le=0.05, description="m: picks stay this far "
+                               "inside the workspace box's sides")
     pad_length: float = Field(0.024, gt=0, description="m: each jaw pad, along the rope")
     max_pick_shift: float = Field(0.08, ge=0, description="m: how far along the gasket a pick "
                                   "may move to clear the wall")
@@ -152,6 +158,19 @@ class PickPlace(MotionSkill):
         return channel_est, spec, channel, gasket, g, c, seg, flipped
 
     def compute_target(self) -> Target:
+        """The pick and the place, refused (PlaceOutOfBox) before any motion when the channel
+        point lies outside the workspace box: the backend would refuse it at the robot."""
+        t = self.unchecked_target()
+        box = self.workspace()
+        if not box.contains_xy(t.place.x, t.place.y):
+            raise PlaceOutOfBox(
+                f"channel point u={t.channel_u:.3f} at ({t.place.x:.4f}, {t.place.y:.4f}) m "
+                f"lies outside the workspace box x[{box.xmin}, {box.xmax}] y[{box.ymin}, "
+                f"{box.ymax}]: it cannot be placed")
+        return t
+
+    def unchecked_target(self) -> Target:
+        """The pick (inside the box) and the channel point at the same arc length."""
         p = self.params
         channel_est, spec, channel, gasket, g, c, seg, flipped = self.located()
         # arc-length bookkeeping: a pick moved along the gasket moves the place point with it
@@ -169,7 +188,8 @@ class PickPlace(MotionSkill):
             g_safe = min(max(g_safe, margin), 1.0 - margin)
         rim = channel_est.rim_height
         gripper = self.gripper()
-        choice = find_pick(gasket, channel, spec, g_safe, flipped, margin, rim, gripper)
+        choice = find_pick(gasket, channel, spec, g_safe, flipped, margin, rim, gripper,
+                           self.workspace())
         g_pick, note = choice.s, choice.note
         u = channel.u(c, seg) + (g_pick - g) * g_len / c_len
         phys = 1.0 - g_pick if flipped else g_pick
@@ -191,13 +211,19 @@ class PickPlace(MotionSkill):
             gasket_s=g_pick, channel_u=u, note=f"pick {where}{note}",
         )
 
+    def workspace(self) -> Workspace:
+        """The box the backend checks every target against: its own `workspace` where it
+        names one (the robot's robot.yaml box), else the project's (the twin's)."""
+        box = getattr(self.backend, "workspace", None)
+        return box if isinstance(box, Workspace) else WORKSPACE
+
     def gripper(self) -> Gripper:
         """The params the grasp geometry uses."""
         p = self.params
         return Gripper(jaw_opening=p.jaw_opening, pad_thickness=p.pad_thickness,
                        pad_length=p.pad_length, wall_margin=p.wall_margin,
                        max_pick_shift=p.max_pick_shift, grasp_z=p.grasp_z,
-                       rope_clearance=p.rope_clearance,
+                       rope_clearance=p.rope_clearance, edge_margin=p.edge_margin,
                        mouth_grasp_dz=p.mouth_grasp_dz, rope_radius=self.rope_radius,
                        yaw_offsets=tuple(math.radians(y) for y in p.yaw_offsets))
 
@@ -269,8 +295,12 @@ class PickPlace(MotionSkill):
             if key is not None:
                 self._attempts[key] = self._attempts.get(key, 0) + 1
         elif self._stage == "target" and code == FailureCode.EXCEPTION:
-            code = (FailureCode.WALL_BLOCKED if reason.startswith("PickBlocked")
-                    else FailureCode.NO_TARGET)
+            if reason.startswith("PickBlocked"):
+                code = FailureCode.WALL_BLOCKED
+            elif reason.startswith(("PickOutOfBox", "PlaceOutOfBox")):
+                code = FailureCode.OUT_OF_REACH
+            else:
+                code = FailureCode.NO_TARGET
         return super().fail(f"{self._stage}: {reason}", code=code)
 
     def _key(self) -> tuple[int | None, float] | None:

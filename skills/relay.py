@@ -4,8 +4,9 @@ the table farther from the channel.
 A way out of a wall-blocked pick (/last_failure code wall_blocked): the rope is picked at the
 nearest point the open jaws can reach (up to max_pick_shift along it, farther than a pick-place
 looks) and laid down on the table `away` metres farther from the channel, so it drags the
-blocked stretch off the wall with it. Nothing is placed in the channel: the step's own
-pick-place follows, on a fresh look.
+blocked stretch off the wall with it (where the workspace box's edge is nearer than that, only
+as far as the box allows). Nothing is placed in the channel: the step's own pick-place
+follows, on a fresh look.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning.channel_path import ChannelPath, gasket_flipped, gasket_path
-from bt_gasket.planning.grasp import away_from_wall
+from bt_gasket.planning.grasp import PlaceOutOfBox, away_from_wall
 
 from . import pick_place
 
@@ -42,7 +43,7 @@ class Relay(pick_place.PickPlace):
     WRITES: ClassVar[dict[str, str]] = {}
 
     def compute_target(self) -> pick_place.Target:
-        t = super().compute_target()
+        t = self.unchecked_target()  # the channel point is not placed at: only the pick counts
         channel_est, gasket_est = self.perceived(bb.CHANNEL), self.perceived(bb.GASKET)
         channel = ChannelPath.of(channel_est)
         gasket = gasket_path(gasket_est)
@@ -50,7 +51,11 @@ class Relay(pick_place.PickPlace):
         flipped = plan is not None and gasket_flipped(plan, channel, gasket)
         xy, away, _ = away_from_wall(gasket, channel, channel_def(channel_est.kind),
                                      t.gasket_s, flipped)
-        down = xy + self.params.away * away
+        box = self.workspace()
+        down = box.pulled_in(xy, xy + self.params.away * away, self.params.edge_margin)
+        if down is None:
+            raise PlaceOutOfBox(f"the rope at s={t.gasket_s:.3f} ({xy[0]:.4f}, {xy[1]:.4f}) "
+                                "m lies outside the workspace box: nowhere to lay it down")
         place = Pose(float(down[0]), float(down[1]), t.pick.z + self.params.place_dz,
                      t.pick.yaw)
         return pick_place.Target(pick=t.pick, place=place, gasket_s=t.gasket_s,

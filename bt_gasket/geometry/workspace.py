@@ -38,6 +38,35 @@ class Workspace:
             and self.zmin <= z <= self.zmax
         )
 
+    def contains_xy(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) lies at least margin inside the box's sides (a tool target whose
+        height is the caller's to keep)."""
+        return (self.xmin + margin <= x <= self.xmax - margin
+                and self.ymin + margin <= y <= self.ymax - margin)
+
+    def pulled_in(self, start: np.ndarray, target: np.ndarray,
+                  margin: float = 0.0) -> np.ndarray | None:
+        """target moved back towards start along their segment, just far enough to lie margin
+        inside the box's sides; None when start itself does not.
+
+        An offset target (a rope laid down a few centimetres off, a pre-place point) whose
+        point of origin is reachable keeps its direction and loses only the millimetres past
+        the edge, instead of being refused at the robot.
+        """
+        a = np.asarray(start, dtype=float)[:2]
+        b = np.asarray(target, dtype=float)[:2]
+        if not self.contains_xy(float(a[0]), float(a[1]), margin):
+            return None
+        t = 1.0
+        d = b - a
+        for k, (lo, hi) in enumerate(((self.xmin + margin, self.xmax - margin),
+                                      (self.ymin + margin, self.ymax - margin))):
+            if d[k] > 0 and b[k] > hi:
+                t = min(t, (hi - a[k]) / d[k])
+            elif d[k] < 0 and b[k] < lo:
+                t = min(t, (lo - a[k]) / d[k])
+        return a + max(t, 0.0) * d
+
     def check(self, x: float, y: float, z: float, what: str = "target") -> None:
         """Raise SafetyLimitError quoting the value and the box when a point lies outside."""
         if not self.contains(x, y, z):

@@ -4,7 +4,9 @@ body, the nearest pick the jaws can reach, and the tool's yaws.
 Pure functions of the perceived paths and the gripper's dimensions. Jaws landing on the
 channel wall caused most missed picks on the twin, so a gasket point lying beside the body is
 picked a little further along the gasket (or a little across it), where the open pads clear
-the wall; the caller moves the place point by the same arc length.
+the wall; the caller moves the place point by the same arc length. A pick point beyond the
+workspace box's edge (a rope pushed past the reachable area, still in the camera's view) is
+passed over the same way, so the robot is never sent a target its box check refuses.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec
 from bt_gasket.geometry.frames import wrap_angle
 from bt_gasket.geometry.paths import Polyline
+from bt_gasket.geometry.workspace import Workspace
 
 PICK_SHIFT_STEP = 0.005  # m along the gasket between the picks tried
 PICK_OFFSETS = 7  # tool offsets across the rope tried at each, nearest the rope first
@@ -30,6 +33,14 @@ RAISED_REACH = 0.12
 
 class PickBlocked(ValueError):
     """No pick point near the wanted one lets the open jaws clear the channel wall."""
+
+
+class PickOutOfBox(ValueError):
+    """The gasket near the wanted pick lies beyond the workspace box's edge."""
+
+
+class PlaceOutOfBox(ValueError):
+    """The channel point to place at lies outside the workspace box."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +63,7 @@ class Gripper:
     # is often clear when the pads turn to lie along the wall
     yaw_offsets: tuple[float, ...] = (0.0,)
     rope_clearance: float = ROPE_CLEARANCE  # open jaw to rope surface, offset across it
+    edge_margin: float = 0.002  # tool targets stay this far inside the workspace box's sides
 
 
 MAX_YAW_OFFSET = math.radians(60)  # past this the rope, seen along the closing axis, is too wide
@@ -132,15 +144,28 @@ def clear_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, 
 
 
 def find_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, flipped: bool,
-              margin: float, rim: float, gripper: Gripper) -> PickChoice:
-    """The pick nearest to gasket fraction g whose open pads clear the channel body.
+              margin: float, rim: float, gripper: Gripper,
+              box: Workspace | None = None) -> PickChoice:
+    """The pick nearest to gasket fraction g whose open pads clear the channel body (and
+    whose rope point and tool point lie edge_margin inside box, when given: past the box's
+    edge the pick moves along the gasket, never across it onto the edge of the rope).
 
     Nearest first along the gasket, then by the gripper's yaw offsets in order, then by the
     smallest offset along the closing axis; a rope on the channel (or in the mouth) is picked
     from above the rim, so any point there is clear. `flipped`: the perceived gasket runs
-    against the plan's fractions. Raises PickBlocked when no pick within max_pick_shift is
-    clear.
+    against the plan's fractions. Raises PickOutOfBox when the rope at g lies beyond the box
+    and no point within max_pick_shift inside it can be picked, PickBlocked when no pick
+    within max_pick_shift is clear of the wall.
     """
+
+    passed_over = False  # whether a pick was passed over for lying outside the box
+
+    def inside(xy: np.ndarray) -> bool:
+        nonlocal passed_over
+        ok = box is None or box.contains_xy(float(xy[0]), float(xy[1]), gripper.edge_margin)
+        passed_over = passed_over or not ok
+        return ok
+
     body_half = spec.body_width / 2
     step = PICK_SHIFT_STEP
     shifts = [0.0] + [k * sgn * step for k in range(1, int(gripper.max_pick_shift / step) + 1)
@@ -151,9 +176,12 @@ def find_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, f
             continue
         phys = 1.0 - s if flipped else s
         xy = gasket.point(phys)
+        if not inside(xy):  # the rope point itself, not only the tool: jaws centred on it
+            continue
         if pick_height(channel.distance(xy), spec, rim, gripper)[0] >= rim:
+            why = " inside the workspace box" if passed_over else ""
             return PickChoice(s, 0.0, 0.0,
-                              "" if shift == 0 else f", {1000 * abs(shift):.0f} mm along")
+                              "" if shift == 0 else f", {1000 * abs(shift):.0f} mm along{why}")
         tangent = gasket.tangent(phys)
         for yaw in gripper.yaw_offsets:
             if abs(yaw) > MAX_YAW_OFFSET:
@@ -167,13 +195,20 @@ def find_pick(gasket: Polyline, channel: Polyline, spec: ChannelDef, g: float, f
             offsets = sorted(np.linspace(-max_off, max_off, PICK_OFFSETS), key=abs)
             for off in offsets:
                 centre = xy + off * across
-                if jaw_clearance(channel, body_half, centre, across, along,
-                                 gripper) >= gripper.wall_margin:
+                if inside(centre) and jaw_clearance(channel, body_half, centre, across, along,
+                                                    gripper) >= gripper.wall_margin:
                     turned = f", jaws turned {math.degrees(yaw):+.0f} deg" if yaw else ""
+                    why = "stay inside the workspace box" if passed_over else "clear the wall"
                     note = "" if shift == 0 and off == 0 and not yaw else (
                         f", {1000 * abs(shift):.0f} mm along and {1000 * off:+.0f} mm across"
-                        f"{turned} to clear the wall")
+                        f"{turned} to {why}")
                     return PickChoice(s, float(off), float(yaw), note)
+    wanted = gasket.point(1.0 - g if flipped else g)
+    if box is not None and not inside(wanted):
+        raise PickOutOfBox(
+            f"no pick within {1000 * gripper.max_pick_shift:.0f} mm of s={g:.3f} inside the "
+            f"workspace box: the gasket lies at ({wanted[0]:.4f}, {wanted[1]:.4f}) m, at or past "
+            f"the edge of x[{box.xmin}, {box.xmax}] y[{box.ymin}, {box.ymax}]")
     raise PickBlocked(f"no pick within {1000 * gripper.max_pick_shift:.0f} mm of s={g:.3f} "
                       "where the open jaws clear the channel wall")
 

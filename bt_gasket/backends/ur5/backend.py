@@ -127,6 +127,7 @@ class UR5Backend:
         self.config = config
         self.tool = robot_tool(config)
         self.arm_cell = config.cell_model()  # the arm on its mount (clear_view's looks)
+        self.workspace = config.box  # robot.yaml's box: the pick-place keeps its targets in
         self.dry_run = dry_run
         self.frames = CellFrames(config.world_in_base.x, config.world_in_base.y,
                                  config.world_in_base.z, config.world_in_base.yaw,
