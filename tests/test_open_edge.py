@@ -103,3 +103,33 @@ def test_the_pick_place_picks_inside_the_box_where_the_rope_runs_past_its_edge()
         target = channel.point(placed.channel_u)
         v = twin.truth().vertices[:, :2]
         assert float(np.min(np.linalg.norm(v - target, axis=1))) < 0.01
+
+
+@pytest.mark.twin
+def test_a_channel_point_past_the_box_edge_fails_out_of_reach_before_any_motion() -> None:
+    """A channel along y whose far end lies 17 mm past the box's edge (in the camera's view):
+    the pick-place onto that end fails with out_of_reach and sends nothing; onto the other
+    end, it is made."""
+    yaw = np.pi / 2
+    centre_y = WORKSPACE.ymax + 0.0165 - SPEC.length / 2
+    y = np.linspace(-0.31, 0.34, 121)
+    rope = resample(np.column_stack([-0.16 + 0.02 * (y - y[0]), y]), 121, length=SPEC.length)
+    with MujocoBackend("straight", 0, channel_pose=(0.0, centre_y, yaw), gasket_xy=rope) as twin:
+        ends = SPEC.sample(2, Pose2D(0.0, centre_y, yaw))
+        assert max(ends[:, 1]) > WORKSPACE.ymax + 0.01  # the scene: one end past the edge
+        outcomes = {}
+        for c in (0.02, 0.98):  # perception orders the channel either way round
+            root = load_tree_string(
+                "version: 1\ninclude: [common.yaml]\nroot:\n  sequence:\n    children:\n"
+                f"      - look_all: {{}}\n      - pick_place: {{gasket_s: 0.5, channel_s: {c}}}\n",
+                base=str(TREES))
+            result = run_tree(root, twin, time_limit=120.0)
+            failure = py_trees.blackboard.Blackboard.storage.get(bb.LAST_FAILURE)
+            outcomes[c] = (result.status, failure)
+        failed = [f for status, f in outcomes.values() if status == "FAILURE"]
+        assert len(failed) == 1, outcomes
+        failure = failed[0]
+        assert failure is not None and failure.code == bb.FailureCode.OUT_OF_REACH, failure
+        # refused by the plan's geometry, not by the robot's box check
+        assert failure.reason.startswith("target: PlaceOutOfBox"), failure.reason
+        assert "SafetyLimitError" not in failure.reason
