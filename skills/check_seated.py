@@ -105,12 +105,17 @@ class CheckSeated(Skill):
                                  code=FailureCode.NO_PERCEPTION)
             path = ChannelPath.of(channel)
             u = press.channel_u
-            if not path.closed:
-                m = p.end_margin / max(path.length, 1e-6)
-                u = min(max(u, m), 1.0 - m)
             g = gasket_path(gasket)
+            du = p.vision_span / max(path.length, 1e-6)
+            us = [u - du, u, u + du]
+            if not path.closed:
+                # the span too stays end_margin in from the ends: a rope seated up to a few
+                # mm short of the end wall is no rope crossing the channel at an angle, and
+                # pressing it again changes nothing
+                m = p.end_margin / max(path.length, 1e-6)
+                u, us = min(max(u, m), 1.0 - m), [min(max(x, m), 1.0 - m) for x in us]
             gap = g.distance(path.point(u))
-            by_vision = covered(path, g, u, p.vision_tolerance, p.vision_span)
+            by_vision = all(covered(path, g, x, p.vision_tolerance) for x in us)
             details.append(f"gasket {1000 * gap:.1f} mm off the channel"
                            + ("" if by_vision or gap > p.vision_tolerance
                               else " but crossing it at an angle"))
