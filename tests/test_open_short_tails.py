@@ -1,9 +1,9 @@
 """Shorter recovery tails on the open channels (issue 16), each on a scene built for it.
 
 The slow curved trials of the seventh stop's held-out table spent their time repeating a fix
-that failed the same way at the same place: a press at a channel's end where the rope lay
-under none of the jaws, and a seated end pressed again and again because the vision check
-looked past the end.
+that failed the same way at the same place; one of them (curved 307) pressed a seated end
+again and again because the vision check looked past the channel's end. The press after a
+placement keeps the jaws off that end as well (a rope end lies under half of them at most).
 """
 
 from __future__ import annotations
@@ -96,3 +96,4 @@ def test_the_press_after_a_placement_at_the_end_keeps_the_jaws_off_the_end_wall(
     put(bb.LAST_PLACE, bb.PlaceResult(segment=None, channel_s=0.0, channel_u=0.05))
     move = next(m for m in Press().motions() if isinstance(m, MoveTo))
     assert np.allclose([move.pose.x, move.pose.y], path.point(0.05), atol=1e-6)
+
