@@ -92,10 +92,8 @@ class Press(MotionSkill):
                 and abs(placed.channel_s - step.channel_s) < 1e-6):
             # seat the point where the pick-place laid it, not the nominal one: a pick moved
             # along the gasket (wall clearance, re-grasp shift) moved the place point with it,
-            # still keeping the jaws off the corner or the end wall: a rope pressed with
-            # the jaws centred on an open channel's end lies under half of them at most, and
-            # one pulled a little way in from the end lies under none (the press then sinks
-            # to its travel limit and the point is re-placed in vain)
+            # still keeping the jaws off the corner or the end wall (jaws centred on an open
+            # channel's end have rope under half of them at most)
             u = placed.channel_u
             if seg is not None or not channel.closed:
                 a, b = channel.u(room, seg), channel.u(1.0 - room, seg)
