@@ -91,9 +91,11 @@ class Press(MotionSkill):
                 and placed.segment == step.segment
                 and abs(placed.channel_s - step.channel_s) < 1e-6):
             # seat the point where the pick-place laid it, not the nominal one: a pick moved
-            # along the gasket (wall clearance, re-grasp shift) moved the place point with it
+            # along the gasket (wall clearance, re-grasp shift) moved the place point with it,
+            # still keeping the jaws off the corner or the end wall (jaws centred on an open
+            # channel's end have rope under half of them at most)
             u = placed.channel_u
-            if seg is not None and channel.closed:
+            if seg is not None or not channel.closed:
                 a, b = channel.u(room, seg), channel.u(1.0 - room, seg)
                 u = min(max(u, a), b)
         u = u + p.offset / max(channel.length, 1e-6)
