@@ -30,8 +30,10 @@ PICK_Y, PLACE_Y = -0.30, -0.20  # the rope lies 100 mm from the channel
 LIFT = 0.03
 
 
-def release_and_lift(width: float | None, skew_deg: float) -> tuple[float, float, float]:
-    """(jaw gap after the Release, rise of the rope's top, tool rise) over the 30 mm lift.
+def release_and_lift(width: float | None, skew_deg: float
+                     ) -> tuple[float, float, float, tuple[float, str]]:
+    """(jaw gap after the Release, rise of the rope's top, tool rise) over the 30 mm lift, and
+    (gap, feedback) of a Release(width=0) after it: closing the jaws for a press.
 
     The jaws grip the rope `skew_deg` off square across it, so the gripped stretch lies
     straight along the pads while the rope beyond them runs at that angle."""
@@ -57,22 +59,30 @@ def release_and_lift(width: float | None, skew_deg: float) -> tuple[float, float
         lifted = run_motion(twin, MoveTo(Pose(0.0, PLACE_Y, place_z + LIFT, yaw), 0.05))
         assert lifted.status == Status.SUCCESS, lifted.feedback
         rope_rise = float(twin.truth().vertices[:, 2].max()) - before
-        return released.info["width"], rope_rise, twin.tcp_pose().z - tool_before
+        tool_rise = twin.tcp_pose().z - tool_before
+        closed = run_motion(twin, Release(width=0.0))
+        assert closed.status == Status.SUCCESS, closed.feedback
+        return (released.info["width"], rope_rise, tool_rise,
+                (closed.info["width"], closed.feedback))
 
 
 @pytest.mark.parametrize("width, skew_deg", [(None, 45.0), (0.03, 45.0), (0.02, 0.0)])
 def test_a_release_lets_go_of_a_rope_the_pads_clear(width: float | None,
                                                     skew_deg: float) -> None:
-    gap, rope_rise, tool_rise = release_and_lift(width, skew_deg)
+    gap, rope_rise, tool_rise, (closed, feedback) = release_and_lift(width, skew_deg)
     asked = TwinParams().gripper.open_width if width is None else width
     assert gap == pytest.approx(asked, abs=1e-3)  # the jaws opened to the asked width
     assert tool_rise == pytest.approx(LIFT, abs=1e-3)
     assert rope_rise < 0.003  # the rope stays down (where laid, or sprung off), the tool goes up
+    assert closed < 1e-3 and feedback.startswith("jaws open to")  # nothing left between them
 
 
 def test_a_narrow_release_leaves_a_rope_crossing_the_jaws_wedged_between_the_pads() -> None:
     # 45 degrees across 20 mm: the rope stays bent against the pads' opposite ends, and their
     # friction (rubber, mu 1.0) carries it up, as it would between a real gripper's pads.
-    gap, rope_rise, tool_rise = release_and_lift(0.02, 45.0)
+    gap, rope_rise, tool_rise, (closed, feedback) = release_and_lift(0.02, 45.0)
     assert gap == pytest.approx(0.02, abs=1e-3)
     assert rope_rise > 0.5 * tool_rise
+    # Closing the jaws for a press then grips the rope again, and says the jaws stopped short.
+    assert 0.008 < closed < 0.0135
+    assert feedback.startswith("jaws stopped at") and "0.0 mm asked" in feedback

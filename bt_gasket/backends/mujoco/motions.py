@@ -46,6 +46,7 @@ MOVE_ACCELERATION = DEFAULT_MOVE_ACCELERATION  # m/s^2, the UR's moveL default (
 LIFT_Z = 0.08  # Home rises to this height before travelling
 GRASP_SETTLE = 0.25  # s the jaws get to close or open before the result is read
 JAW_TIMEOUT = 0.8  # s at most for a jaw motion
+JAW_SHORT = 0.002  # m: a Release that ends further than this from its width was stopped
 # m/s per N of force error, z += gain * (F - F_target) * dt: slow enough to stay stable
 # when the pads ride a rigid rim (5e-3 chattered into the protective stop there).
 SLIDE_GAIN = 5e-4
@@ -245,7 +246,12 @@ class Jaws(Controller):
         gap = max(tool.gap(physics.data), 0.0)
         self.info["width"] = gap
         if not self.grasp:
-            self.succeed(f"jaws open to {gap * 1000:.1f} mm")
+            # As a Robotiq reports an object when its fingers stop short of the target: a
+            # Release that closes on a rope still between the pads stops at the rope's width.
+            short = abs(gap - self.target) > JAW_SHORT
+            self.succeed(f"jaws stopped at {gap * 1000:.1f} mm of the {self.target * 1000:.1f} mm "
+                         f"asked: something is between or against them" if short
+                         else f"jaws open to {gap * 1000:.1f} mm")
             return
         holds = tool.touches_rope(physics.data) and gap >= physics.params.gripper.missed_gap
         if physics.grasp_mode == "attach":
