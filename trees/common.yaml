@@ -281,6 +281,23 @@ subtrees:
                           - global_recovery: {}
           - plan_done: {}
 
+  verify_assembled:
+    doc: the final verdict; when it fails on a stretch standing proud of the rim (lying on the
+      mouth, not pressed in), press and slide that stretch in, look again and check once more
+    tree:
+      selector:
+        name: assembled or re-press
+        children:
+          - check_assembled: {}
+          - sequence:
+              name: re-press what stands proud
+              children:
+                - plan_reseat: {}
+                - run_plan: {}
+                - retry: {name: home again, num_failures: 2, child: {home: {}}}
+                - perceive: {name: last look, what: gasket}
+                - check_assembled: {name: check assembled again}
+
   finish:
     doc: a last look at the whole gasket, and the verdict on it (the final state is scored)
     tree:
@@ -289,7 +306,7 @@ subtrees:
         children:
           - retry: {name: home again, num_failures: 2, child: {home: {}}}
           - perceive: {name: final look, what: gasket}
-          - check_assembled: {}
+          - verify_assembled: {}
 
 # Run alone, this file only looks once (home, perceive): a quick check of camera and perception.
 root:

@@ -10,6 +10,10 @@ centreline:
 - insertion is the share that is aligned and, in the front image, shows no gasket above the
   rim. From above a seated and a raised rope look alike, so height comes from the front
   camera: a point at rim + a few mm that is gasket-white means the rope stands proud there.
+  A rope left on the mouth stands only 1-4 mm proud (it sinks part way into the soft lips),
+  which the blurred mask erodes away at the front camera's 0.6 px per mm; so the unblurred
+  mask is also probed at rim + 1 mm, the ground truth's own tolerance (a seated rope's top
+  is 0.3 mm above the rim and stays below that probe).
   Rays through such a point go on down to the table behind it; where they would meet gasket
   the overhead image saw lying there, the point is ambiguous and left out of the estimate.
 
@@ -34,8 +38,10 @@ __all__ = [
     "ChannelLine",
     "channel_line",
     "covered_samples",
+    "front_masks",
     "groove_iou",
     "raised_samples",
+    "raised_sections",
     "score_frames",
 ]
 
@@ -43,6 +49,8 @@ SAMPLES = 160  # centreline samples: ~4 mm apart on a 26.5 in channel
 COVER_SHARE = 0.5  # of a groove-wide disc that must be gasket for the point to count aligned
 RAISED_HEIGHTS = (0.002, 0.004, 0.006)  # above the rim, m, probed in the front image
 RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
+RIM_PROBE = 0.001  # m above the rim probed in the unblurred front mask (truth's tolerance)
+MIN_SECTION = 0.012  # m: a proud run shorter than this (about 3 samples) is pixel noise
 ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
 NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
 
@@ -96,8 +104,9 @@ def score_frames(overhead: Frame, front: Frame | None, channel: str | None = Non
     insertion = None
     extra: dict[str, object] = {}
     if front is not None:
-        front_gasket = segment(smooth(check_image(front.image))).gasket
-        raised, ambiguous = raised_samples(front_gasket, front, line, gasket, overhead)
+        front_gasket, front_raw = front_masks(front)
+        raised, ambiguous = raised_samples(front_gasket, front, line, gasket, overhead,
+                                           front_raw)
         judged = covered & ~ambiguous
         extra["ambiguous"] = float(ambiguous[covered].mean()) if covered.any() else 0.0
         if judged.any():
@@ -143,9 +152,21 @@ def groove_iou(gasket: np.ndarray, frame: Frame, line: ChannelLine) -> float:
     return float((g & gasket).sum() / union) if union else 0.0
 
 
+def front_masks(front: Frame) -> tuple[np.ndarray, np.ndarray]:
+    """The front image's gasket mask blurred (as every mask) and unblurred (for thin rims)."""
+    from bt_gasket.perception.segmentation import check_image, segment, smooth
+
+    image = check_image(front.image)
+    return segment(smooth(image)).gasket, segment(image).gasket
+
+
 def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
-                   overhead_gasket: np.ndarray, overhead: Frame) -> tuple[np.ndarray, np.ndarray]:
-    """(raised, ambiguous) per sample, from the front image and the overhead gasket mask."""
+                   overhead_gasket: np.ndarray, overhead: Frame,
+                   front_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(raised, ambiguous) per sample, from the front image and the overhead gasket mask.
+
+    `front_raw`, the unblurred front mask, adds the probe at rim + RIM_PROBE.
+    """
     cam = front.camera
     n = len(line.points)
     votes = np.zeros(n, int)
@@ -153,8 +174,41 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
         probe = np.column_stack([line.points, np.full(n, line.rim + dz)])
         votes += _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
     raised = votes >= RAISED_VOTES
+    if front_raw is not None:
+        probe = np.column_stack([line.points, np.full(n, line.rim + RIM_PROBE)])
+        raised |= _lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
     ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
     return raised, ambiguous
+
+
+def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
+                    min_length: float = MIN_SECTION) -> list[tuple[float, float]]:
+    """The stretches of the channel, as (from_s, to_s) fractions of its centreline, where
+    the gasket lies over the groove but stands proud of the rim in the front image.
+
+    What the final check and its re-press use: only the images and the perceived channel.
+    Samples the front camera cannot judge (gasket lying behind them) count as not proud.
+    """
+    from bt_gasket.perception.segmentation import check_image, segment, smooth
+
+    line = channel_line(estimate)
+    gasket = segment(smooth(check_image(overhead.image))).gasket
+    covered = covered_samples(gasket, overhead, line)
+    front_gasket, front_raw = front_masks(front)
+    raised, ambiguous = raised_samples(front_gasket, front, line, gasket, overhead, front_raw)
+    proud = covered & raised & ~ambiguous
+    n = len(proud)
+    step = 1.0 / (n if line.closed else n - 1)
+    pts = np.vstack([line.points, line.points[:1]]) if line.closed else line.points
+    spacing = step * float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    runs: list[list[int]] = []
+    for i in np.flatnonzero(proud):
+        if runs and (i - runs[-1][1]) * spacing < min_length:  # a gap of a pixel or two
+            runs[-1][1] = int(i)
+        else:
+            runs.append([int(i), int(i)])
+    sections = [(a * step, b * step) for a, b in runs if (b - a + 1) * spacing >= min_length]
+    return sections
 
 
 def _background_gasket(line: ChannelLine, eye: np.ndarray, overhead_gasket: np.ndarray,
