@@ -84,7 +84,7 @@ def test_a_stretch_lying_on_the_rim_fails_the_check_naming_it() -> None:
     with twin_with(PROUD) as twin:
         truth = judge(twin)
         root = tick(CHECK, twin)
-        failure = py_trees.blackboard.Blackboard.get(bb.LAST_FAILURE)
+        failure = py_trees.blackboard.Blackboard.storage.get(bb.LAST_FAILURE)
         score = score_frames(twin.capture("overhead"), twin.capture("front"), KIND,
                              py_trees.blackboard.Blackboard.get(bb.CHANNEL))
         plan_root = tick("  plan_reseat: {}\n", twin)
