@@ -76,7 +76,8 @@ def twin_with(proud: tuple[float, float] | None) -> MujocoBackend:
     return twin
 
 
-CHECK = "  sequence:\n    children:\n      - perceive: {what: gasket}\n      - check_assembled: {}\n"
+CHECK = ("  sequence:\n    children:\n      - perceive: {what: gasket}\n"
+         "      - check_assembled: {}\n")
 
 
 def test_a_stretch_lying_on_the_rim_fails_the_check_naming_it() -> None:

@@ -12,8 +12,8 @@ centreline:
   camera: a point at rim + a few mm that is gasket-white means the rope stands proud there.
   A rope left on the mouth stands only 1-4 mm proud (it sinks part way into the soft lips),
   which the blurred mask erodes away at the front camera's 0.6 px per mm; so the unblurred
-  mask is also probed at rim + 1 mm, the ground truth's own tolerance (a seated rope's top
-  is 0.3 mm above the rim and stays below that probe).
+  mask is also probed at rim + 1 mm, the ground truth's own tolerance, plus half a pixel (a
+  seated rope's top is 0.3 mm above the rim and stays below that probe).
   Rays through such a point go on down to the table behind it; where they would meet gasket
   the overhead image saw lying there, the point is ambiguous and left out of the estimate.
 
@@ -50,7 +50,7 @@ COVER_SHARE = 0.5  # of a groove-wide disc that must be gasket for the point to 
 RAISED_HEIGHTS = (0.002, 0.004, 0.006)  # above the rim, m, probed in the front image
 RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
 RIM_PROBE = 0.001  # m above the rim probed in the unblurred front mask (truth's tolerance)
-MIN_SECTION = 0.012  # m: a proud run shorter than this (about 3 samples) is pixel noise
+MIN_SECTION = 0.02  # m: a proud run shorter than this (about 5 samples) is pixel noise
 ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
 NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
 
@@ -175,7 +175,13 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
         votes += _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
     raised = votes >= RAISED_VOTES
     if front_raw is not None:
-        probe = np.column_stack([line.points, np.full(n, line.rim + RIM_PROBE)])
+        # half a pixel higher still: a rendered or real edge bleeds about that far, and near
+        # the camera a seated rope's top (rim + 0.3 mm) then reads at up to rim + 1 mm
+        at = np.column_stack([line.points, np.full(n, line.rim + RIM_PROBE)])
+        px = cam.world_to_pixel(at)
+        up = at + np.array([0.0, 0.0, 0.001])
+        per_m = np.abs(cam.world_to_pixel(up)[:, 1] - px[:, 1]) / 0.001
+        probe = at + np.column_stack([np.zeros((n, 2)), 0.5 / np.maximum(per_m, 1.0)])
         raised |= _lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
     ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
     return raised, ambiguous
