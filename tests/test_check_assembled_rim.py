@@ -26,7 +26,8 @@ from bt_gasket.tree import load_tree_string
 pytestmark = pytest.mark.twin
 
 KIND = "straight"
-POSE = Pose2D(-0.08, -0.27, 0.02)  # where straight seed 306 drew it: far from the front camera
+FAR = Pose2D(-0.08, -0.27, 0.02)  # where straight seed 306 drew it: far from the front camera
+NEAR = Pose2D(-0.02, 0.14, 0.02)  # where seed 300 drew it: a seated rope's top reads higher
 PROUD = (0.55, 0.80)  # the stretch (channel fractions) left lying on the mouth
 
 
@@ -50,18 +51,18 @@ def tick(body: str, backend: MujocoBackend) -> py_trees.behaviour.Behaviour:
     raise AssertionError("still RUNNING")
 
 
-def perceive_channel_first() -> None:
+def perceive_channel_first(pose: Pose2D) -> None:
     """The channel as the trees see it: perceived at the start, the gasket still dropped."""
-    with MujocoBackend(KIND, 0, channel_pose=POSE) as before:
+    with MujocoBackend(KIND, 0, channel_pose=pose) as before:
         root = tick("  perceive: {what: channel}\n", before)
     assert root.status == Status.SUCCESS
 
 
-def twin_with(proud: tuple[float, float] | None) -> MujocoBackend:
+def twin_with(pose: Pose2D, proud: tuple[float, float] | None) -> MujocoBackend:
     """The rope laid along the groove and seated, except `proud` (from_s, to_s), left
     resting on the mouth with a short ramp down to the seated rope at each end."""
     ch, rope = channel_def(KIND), TwinParams().rope
-    xy = lay_along_groove(ch, POSE, rope.vertices, rope.length)
+    xy = lay_along_groove(ch, pose, rope.vertices, rope.length)
     seated, mouth = ch.floor_z + rope.radius, ch.height + rope.radius
     s = np.linspace(0.0, 1.0, rope.vertices)
     z = np.full(rope.vertices, seated)
@@ -69,7 +70,7 @@ def twin_with(proud: tuple[float, float] | None) -> MujocoBackend:
         ramp = 0.03
         up = np.clip(np.minimum(s - proud[0], proud[1] - s) / ramp + 1.0, 0.0, 1.0)
         z = seated + (mouth - seated) * up
-    twin = MujocoBackend(KIND, 0, channel_pose=POSE, gasket_xy=xy, gasket_z=seated,
+    twin = MujocoBackend(KIND, 0, channel_pose=pose, gasket_xy=xy, gasket_z=seated,
                          settle=False)
     twin.physics.place(np.column_stack([xy, z]), HOME, TwinParams().gripper.open_width / 2)
     twin.physics.settle()
@@ -80,9 +81,10 @@ CHECK = ("  sequence:\n    children:\n      - perceive: {what: gasket}\n"
          "      - check_assembled: {}\n")
 
 
-def test_a_stretch_lying_on_the_rim_fails_the_check_naming_it() -> None:
-    perceive_channel_first()
-    with twin_with(PROUD) as twin:
+@pytest.mark.parametrize("pose", [FAR, NEAR], ids=["far", "near"])
+def test_a_stretch_lying_on_the_rim_fails_the_check_naming_it(pose: Pose2D) -> None:
+    perceive_channel_first(pose)
+    with twin_with(pose, PROUD) as twin:
         truth = judge(twin)
         root = tick(CHECK, twin)
         failure = py_trees.blackboard.Blackboard.storage.get(bb.LAST_FAILURE)
@@ -104,9 +106,10 @@ def test_a_stretch_lying_on_the_rim_fails_the_check_naming_it() -> None:
     assert slide.op == "slide" and slide.from_s < PROUD[0] and slide.to_s > PROUD[1]
 
 
-def test_a_fully_seated_gasket_passes_the_check_from_the_front_too() -> None:
-    perceive_channel_first()
-    with twin_with(None) as twin:
+@pytest.mark.parametrize("pose", [FAR, NEAR], ids=["far", "near"])
+def test_a_fully_seated_gasket_passes_the_check_from_the_front_too(pose: Pose2D) -> None:
+    perceive_channel_first(pose)
+    with twin_with(pose, None) as twin:
         truth = judge(twin)
         root = tick(CHECK, twin)
         plan_root = tick("  plan_reseat: {}\n", twin)

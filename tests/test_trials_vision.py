@@ -135,9 +135,6 @@ def test_vision_scores_agree_with_the_twins_ground_truth(kind: str, seated: bool
     assert truth["insertion"] == (1.0 if seated else 0.0)
     assert score.alignment == pytest.approx(truth["alignment"], abs=0.1)
     assert score.insertion_bin == truth["insertion_bin"]
-    if kind == "curved" and not seated and abs(score.insertion - truth["insertion"]) > 0.1:
-        pytest.xfail("known: on the fine default rope (issue 12) the front view counts about "
-                     "0.14 of a rope resting on the curved mouth as inserted (truth 0)")
     assert score.insertion == pytest.approx(truth["insertion"], abs=0.1)
     assert score.alignment_bin == truth["alignment_bin"]
     assert score.insertion_bin == truth["insertion_bin"]
