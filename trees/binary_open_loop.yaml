@@ -9,4 +9,4 @@ root:
       - look_all: {}
       - plan: {strategy: binary}
       - run_plan_open_loop: {}
-      - finish: {}
+      - finish_open_loop: {}

@@ -47,5 +47,16 @@ subtrees:
                     - next_step: {}
           - plan_done: {}
 
+  finish_open_loop:
+    doc: a last look at the whole gasket and the verdict on it, with no re-press (the paper's
+      procedure ends there)
+    tree:
+      sequence:
+        name: finish
+        children:
+          - retry: {name: home again, num_failures: 2, child: {home: {}}}
+          - perceive: {name: final look, what: gasket}
+          - check_assembled: {}
+
 root:
   look_all: {}
