@@ -203,6 +203,7 @@ class ClearView(MotionSkill):
         self.feedback_message = f"looking from ({pose.x:.2f}, {pose.y:.2f}, {pose.z:.2f})"
         if pose == tcp:
             return
-        if tcp.z < pose.z - 1e-3:  # straight up first: a sideways move low sweeps the channel
-            yield MoveTo(Pose(tcp.x, tcp.y, pose.z, tcp.yaw), p.speed)
-        yield MoveTo(pose, p.speed, joint_ok=True)  # at look height: a joint move if need be
+        clear = min(pose.z, channel.rim_height + speeds.CLEAR_ABOVE_RIM)
+        if tcp.z < clear - 1e-3:  # straight up first: a sideways move low sweeps the channel
+            yield MoveTo(Pose(tcp.x, tcp.y, clear, tcp.yaw), p.speed)
+        yield MoveTo(pose, p.speed, joint_ok=True)  # up and across on one line (or a joint move)

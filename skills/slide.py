@@ -1,7 +1,9 @@
 """Slide: run the closed jaws along the channel with a small down force to seal it.
 
 The paper's slide (20 N; the authors' code used 15 N) from one fraction to another, the
-binary slide being two of them from the middle. The backend holds the down force; the skill
+binary slide being two of them from the middle. It comes down at the near speed to where a
+rope could first be met (planning/speeds.py, PRESS_SLOW_ABOVE) and feels for the surface
+slowly only from there. The backend holds the down force; the skill
 gives it the perceived centreline path and fails when the force wandered (a raised loop
 caught the jaws: on the twin the force std was 80-110 N then, against 1-2 N when clean).
 """
@@ -32,6 +34,11 @@ class Slide(MotionSkill):
         segment: int | None = Field(None, ge=0, description="closed channels: the side")
         speed: float = Field(speeds.SLIDE, gt=0, le=0.2, description="m/s along the channel")
         approach: float = Field(0.025, gt=0, description="m above the rim before and after")
+        slow_above: float | None = Field(speeds.PRESS_SLOW_ABOVE, gt=0, description="m above "
+                                         "the rim: come down at the near speed to here (no "
+                                         "rope lies higher), so the slide's own slow descent "
+                                         "to its force starts there; unset: from the approach "
+                                         "height")
         max_force_std: float | None = Field(None, gt=0, description="N: fail when the force "
                                             "varied more than this (a snag); unset: never")
         jaw_width: float = Field(0.0, ge=0, description="m: jaw gap while sliding (closed)")
@@ -68,8 +75,11 @@ class Slide(MotionSkill):
         rim = channel_est.rim_height
         self.feedback_message = f"slide {a:.2f} -> {b:.2f}"
         yield base.Release(width=p.jaw_width)
-        yield base.MoveTo(base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw),
-                            speeds.TRAVEL)
+        above = base.Pose(float(path[0][0]), float(path[0][1]), rim + p.approach, yaw)
+        yield base.MoveTo(above, speeds.TRAVEL)
+        if p.slow_above is not None and p.slow_above < p.approach:
+            # the slide feels for the rope at 1 cm/s: over the air above it that is 1.4 s lost
+            yield base.MoveTo(above.moved(dz=p.slow_above - p.approach), speeds.NEAR)
         self.slide_info = yield base.Slide.along(path, down_force_n=p.down_force_n,
                                                  speed=p.speed)
         end = path[-1]

@@ -31,4 +31,8 @@ PRESS_CONTACT = 0.01  # m/s: the press near its expected contact (the authors' 1
 # the channel's top face, at rim + 13 mm, is met fast and stops the press with its force: a
 # re-place, not a seat, is due there.
 PRESS_SLOW_ABOVE = 0.011
+# m above the rim above which the tool may move sideways (a look's move out of the view goes
+# straight from there, on one line, to the look pose): the highest rope top, one lying on the
+# channel's top face, is at rim + 13 mm, and the jaws' tips are the TCP
+CLEAR_ABOVE_RIM = 0.025
 SLIDE = 0.1  # m/s: a slide under its z force loop (ToolSpec.max_slide_speed; authors' 0.05)
