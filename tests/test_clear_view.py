@@ -114,7 +114,7 @@ def tick(root: py_trees.behaviour.Behaviour, backend: object, limit: int = 3000)
     raise AssertionError("still running")
 
 
-def test_on_the_ur5_a_look_pose_is_two_move_ls_and_no_trip_home() -> None:
+def test_on_the_ur5_a_look_pose_is_one_move_l_and_no_trip_home() -> None:
     pytest.importorskip("rtde_control")
     from test_ur5_backend import make_backend
 
@@ -138,7 +138,7 @@ def test_on_the_ur5_a_look_pose_is_two_move_ls_and_no_trip_home() -> None:
     tick(root, backend)
     assert root.status == Status.SUCCESS, root.feedback_message
     assert ifaces.control.moveJ.call_count == 1  # no second Home
-    assert ifaces.control.moveL.call_count == moves + 2  # up, then across
+    assert ifaces.control.moveL.call_count == moves + 1  # up and across on one line
     want = look_pose(overhead(), region_of(channel, gasket), pressed, backend.tool,
                      z=channel.rim_height)
     reached = backend.tcp_pose()
