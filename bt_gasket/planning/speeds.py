@@ -8,7 +8,8 @@ moveL default acceleration of 1.2 m/s^2, so a move reaches that speed only after
 most moves of this cell (5-30 cm) stay in their ramps. Joint moves (Home) run at about a
 third of the 3.14 rad/s joint rating (robot.yaml's max_joint_speed 1.05 rad/s). Everything
 near contact keeps its slow speed: the last centimetres to a grasp or release, lifting a
-rope, a press near its expected contact and a slide under force. A rope carried at 0.5 m/s
+rope, a press near its expected contact and a slide under force; both feel for the rope at
+1 cm/s only from PRESS_SLOW_ABOVE, where a rope resting on the mouth could first be met. A rope carried at 0.5 m/s
 is checked by the outcomes of the development seeds (docs/results.md, "Open channels, sixth
 stop").
 Every number here stays under the caps of `bt_gasket.backends.base.ToolSpec` (and
