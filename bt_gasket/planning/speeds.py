@@ -9,9 +9,9 @@ most moves of this cell (5-30 cm) stay in their ramps. Joint moves (Home) run at
 third of the 3.14 rad/s joint rating (robot.yaml's max_joint_speed 1.05 rad/s). Everything
 near contact keeps its slow speed: the last centimetres to a grasp or release, lifting a
 rope, a press near its expected contact and a slide under force; both feel for the rope at
-1 cm/s only from PRESS_SLOW_ABOVE, where a rope resting on the mouth could first be met. A rope carried at 0.5 m/s
-is checked by the outcomes of the development seeds (docs/results.md, "Open channels, sixth
-stop").
+1 cm/s only from PRESS_SLOW_ABOVE, where a rope resting on the mouth could first be met. A
+rope carried at 0.5 m/s is checked by the outcomes of the development seeds (docs/results.md,
+"Open channels, sixth stop").
 Every number here stays under the caps of `bt_gasket.backends.base.ToolSpec` (and
 robot.yaml's defaults, which the UR5 backend enforces): moves 0.5 m/s, home 0.5 m/s,
 presses 0.02 m/s, slides 0.1 m/s.
