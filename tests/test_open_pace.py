@@ -107,7 +107,7 @@ def node_times(log: Path, name: str) -> list[float]:
 
 def test_on_the_twin_a_slide_from_where_the_last_ended_takes_under_3_s(tmp_path: Path) -> None:
     """The second of two slides starts where the first lifted: jaws, the 14 mm down at the
-    near speed, 11 mm felt at 1 cm/s, 2.4 cm along at 10 cm/s and the lift take 2.6 s;
+    near speed, 11 mm felt at 1 cm/s, 3.4 cm along at 10 cm/s and the lift took 2.6 s;
     feeling from the approach height (rim + 25 mm) took 3.7 s."""
     from bt_gasket.backends.configs import MujocoConfig
     from bt_gasket.backends.factory import make_backend
