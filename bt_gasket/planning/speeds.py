@@ -8,9 +8,10 @@ moveL default acceleration of 1.2 m/s^2, so a move reaches that speed only after
 most moves of this cell (5-30 cm) stay in their ramps. Joint moves (Home) run at about a
 third of the 3.14 rad/s joint rating (robot.yaml's max_joint_speed 1.05 rad/s). Everything
 near contact keeps its slow speed: the last centimetres to a grasp or release, lifting a
-rope, a press near its expected contact and a slide under force. A rope carried at 0.5 m/s
-is checked by the outcomes of the development seeds (docs/results.md, "Open channels, sixth
-stop").
+rope, a press near its expected contact and a slide under force; both feel for the rope at
+1 cm/s only from PRESS_SLOW_ABOVE, where a rope resting on the mouth could first be met. A
+rope carried at 0.5 m/s is checked by the outcomes of the development seeds (docs/results.md,
+"Open channels, sixth stop").
 Every number here stays under the caps of `bt_gasket.backends.base.ToolSpec` (and
 robot.yaml's defaults, which the UR5 backend enforces): moves 0.5 m/s, home 0.5 m/s,
 presses 0.02 m/s, slides 0.1 m/s.
@@ -31,4 +32,8 @@ PRESS_CONTACT = 0.01  # m/s: the press near its expected contact (the authors' 1
 # the channel's top face, at rim + 13 mm, is met fast and stops the press with its force: a
 # re-place, not a seat, is due there.
 PRESS_SLOW_ABOVE = 0.011
+# m above the rim above which the tool may move sideways (a look's move out of the view goes
+# straight from there, on one line, to the look pose): the highest rope top, one lying on the
+# channel's top face, is at rim + 13 mm, and the jaws' tips are the TCP
+CLEAR_ABOVE_RIM = 0.025
 SLIDE = 0.1  # m/s: a slide under its z force loop (ToolSpec.max_slide_speed; authors' 0.05)
