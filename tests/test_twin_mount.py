@@ -85,3 +85,31 @@ def test_the_tree_looks_from_home_and_perceives_a_rope_lying_against_the_mount()
         assert est.length == pytest.approx(ROPE.length, rel=0.05)
     finally:
         backend.close()
+
+
+def test_a_channel_placed_against_the_mount_is_perceived_at_the_first_look() -> None:
+    """The straight channel's long side 3 cm from the plate (the pose of held-out straight seed
+    418 of the eighth stop): its dark body met the mount's in the image, one region running
+    out of the image's bottom edge, refused as "the channel runs out of the image"."""
+    import py_trees
+
+    from bt_gasket import blackboard as bb
+    from bt_gasket.backends.base import Status
+    from bt_gasket.executive import run_tree
+    from bt_gasket.tree import load_tree_string
+
+    pose = (0.0499, -0.2882, 0.0468)
+    backend = MujocoBackend("straight", 418, arm="ur5", channel_pose=pose)
+    root = load_tree_string("version: 1\ninclude: [common.yaml]\nroot:\n  look_all: {}\n",
+                            file="<test>", base="trees")
+    try:
+        result = run_tree(root, backend, time_limit=60)
+        assert result.status == "SUCCESS", result.reason
+        # the first look (channel and gasket) succeeded: no fall-back to the gasket alone
+        assert [n.status for n in root.iterate() if n.name == "perceive"] == [Status.SUCCESS] * 2
+        est = py_trees.blackboard.Blackboard.get(bb.CHANNEL)
+        assert est.kind == "straight"
+        assert math.hypot(est.pose.x - pose[0], est.pose.y - pose[1]) < 0.003
+        assert abs(est.pose.yaw - pose[2]) < math.radians(1.0)
+    finally:
+        backend.close()

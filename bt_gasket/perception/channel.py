@@ -40,6 +40,7 @@ from bt_gasket.perception.errors import (
     ChannelNotFound,
     ChannelOutOfView,
 )
+from bt_gasket.perception.robot_mount import robot_mount_place
 from bt_gasket.perception.segmentation import (
     Method,
     Segmentation,
@@ -114,6 +115,9 @@ def find_candidates(seg: Segmentation, camera: CameraModel, templates: Sequence[
     k = opening_kernel(camera, templates)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     region = cv2.morphologyEx((~seg.table).astype(np.uint8), cv2.MORPH_OPEN, kernel)
+    # the robot's mount is no channel: a channel placed against it would merge with it into
+    # one region running out of the image (the plate sits at the image's edge)
+    region[robot_mount_place(camera)] = 0
     _, labels, stats, _ = cv2.connectedComponentsWithStats(region, connectivity=8)
     mpp = pixel_scale(camera)
     min_area = 0.3 * min(t.top_area for t in templates) / mpp**2

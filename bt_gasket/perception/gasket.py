@@ -17,7 +17,6 @@ from bt_gasket.blackboard import ChannelEstimate, GasketEstimate
 from bt_gasket.geometry import GasketSpec, Pose2D, channel_def
 from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.paths import resample
-from bt_gasket.geometry.workspace import MOUNT_HEIGHT, MOUNT_RADIUS, REACHABLE
 from bt_gasket.perception import skeleton as sk
 from bt_gasket.perception.channel import pixel_scale
 from bt_gasket.perception.colours import frame_colours
@@ -30,6 +29,7 @@ from bt_gasket.perception.errors import (
     GasketOutOfView,
 )
 from bt_gasket.perception.landmarks import landmark_places
+from bt_gasket.perception.robot_mount import robot_mount_place
 from bt_gasket.perception.segmentation import (
     Segmentation,
     SegmentationParams,
@@ -295,22 +295,6 @@ def to_world(path_px: np.ndarray, camera: CameraModel, spec: GasketSpec,
     rows = np.clip(np.rint(path_px[:, 1]).astype(int), 0, camera.height - 1)
     on_rim = camera.pixel_to_table(path_px, camera.table_z + channel.rim_height)
     return np.where(over[rows, cols][:, None], on_rim, on_table)
-
-
-def robot_mount_place(camera: CameraModel, grow_px: int = 2) -> np.ndarray:
-    """Boolean image of the top face of the robot's mount (grown a little): nothing lies
-    under it, so a rope end that meets it is the rope's end."""
-    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
-    bx, by = REACHABLE.base_xy
-    ring = np.column_stack([bx + MOUNT_RADIUS * np.cos(angles), by + MOUNT_RADIUS * np.sin(angles),
-                            np.full(len(angles), camera.table_z + MOUNT_HEIGHT)])
-    mask = np.zeros((camera.height, camera.width), np.uint8)
-    px = camera.world_to_pixel(ring)
-    if not np.all(np.isfinite(px)):
-        return mask.astype(bool)
-    cv2.fillPoly(mask, [np.rint(px).astype(np.int32)], 1)
-    grown = cv2.dilate(mask, np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8))
-    return np.asarray(grown, dtype=bool)
 
 
 def _footprint(channel: ChannelEstimate, camera: CameraModel) -> np.ndarray:
