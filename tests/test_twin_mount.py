@@ -9,6 +9,7 @@ the mount's edge, and a rope lying with its end against the mount.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -60,25 +61,31 @@ def test_a_rope_end_against_the_mount_is_perceived_where_it_ends(angle: float) -
     assert gap < 0.006
 
 
-def test_the_tree_looks_from_home_and_perceives_a_rope_lying_against_the_mount() -> None:
+def first_look(backend: MujocoBackend) -> Any:
+    """Run the shipped look_all subtree once; return the blackboard after it, asserting that
+    its first look (channel and the whole gasket) succeeded, with no fall-back to a partial
+    or a kept estimate (the selector and its first look share the name `perceive`)."""
     import py_trees
 
-    from bt_gasket import blackboard as bb
     from bt_gasket.backends.base import Status
     from bt_gasket.executive import run_tree
     from bt_gasket.tree import load_tree_string
 
-    backend = MujocoBackend("straight", 0, arm="ur5", channel_pose=CHANNEL_POSE,
-                            gasket_xy=radial_rope(MOUNT_RADIUS + ROPE.radius + 0.002, -0.15))
     root = load_tree_string("version: 1\ninclude: [common.yaml]\nroot:\n  look_all: {}\n",
                             file="<test>", base="trees")
+    result = run_tree(root, backend, time_limit=60)
+    assert result.status == "SUCCESS", result.reason
+    assert [n.status for n in root.iterate() if n.name == "perceive"] == [Status.SUCCESS] * 2
+    return py_trees.blackboard.Blackboard
+
+
+def test_the_tree_looks_from_home_and_perceives_a_rope_lying_against_the_mount() -> None:
+    from bt_gasket import blackboard as bb
+
+    backend = MujocoBackend("straight", 0, arm="ur5", channel_pose=CHANNEL_POSE,
+                            gasket_xy=radial_rope(MOUNT_RADIUS + ROPE.radius + 0.002, -0.15))
     try:
-        result = run_tree(root, backend, time_limit=60)
-        assert result.status == "SUCCESS", result.reason
-        # the selector and its first look share the name: both succeeded (channel and the
-        # whole gasket at the first try, no fall-back to a partial or a kept estimate)
-        assert [n.status for n in root.iterate() if n.name == "perceive"] == [Status.SUCCESS] * 2
-        est = py_trees.blackboard.Blackboard.get(bb.GASKET)
+        est = first_look(backend).get(bb.GASKET)
         truth = backend.truth().vertices[:, :2]
         gaps = np.linalg.norm(est.centreline[:, None, :] - truth[None, :, :], axis=2).min(axis=1)
         assert float(gaps.max()) < 0.01
@@ -91,23 +98,12 @@ def test_a_channel_placed_against_the_mount_is_perceived_at_the_first_look() -> 
     """The straight channel's long side 3 cm from the plate (the pose of held-out straight seed
     418 of the eighth stop): its dark body met the mount's in the image, one region running
     out of the image's bottom edge, refused as "the channel runs out of the image"."""
-    import py_trees
-
     from bt_gasket import blackboard as bb
-    from bt_gasket.backends.base import Status
-    from bt_gasket.executive import run_tree
-    from bt_gasket.tree import load_tree_string
 
     pose = (0.0499, -0.2882, 0.0468)
     backend = MujocoBackend("straight", 418, arm="ur5", channel_pose=pose)
-    root = load_tree_string("version: 1\ninclude: [common.yaml]\nroot:\n  look_all: {}\n",
-                            file="<test>", base="trees")
     try:
-        result = run_tree(root, backend, time_limit=60)
-        assert result.status == "SUCCESS", result.reason
-        # the first look (channel and gasket) succeeded: no fall-back to the gasket alone
-        assert [n.status for n in root.iterate() if n.name == "perceive"] == [Status.SUCCESS] * 2
-        est = py_trees.blackboard.Blackboard.get(bb.CHANNEL)
+        est = first_look(backend).get(bb.CHANNEL)
         assert est.kind == "straight"
         assert math.hypot(est.pose.x - pose[0], est.pose.y - pose[1]) < 0.003
         assert abs(est.pose.yaw - pose[2]) < math.radians(1.0)
