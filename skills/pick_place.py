@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
 from bt_gasket.blackboard import FailureCode
+from bt_gasket.geometry.camera_view import VIEW_MARGIN_PX, pulled_into_view
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
 from bt_gasket.geometry.paths import Polyline, covered
 from bt_gasket.geometry.workspace import WORKSPACE, Workspace
@@ -107,6 +108,7 @@ class PickPlace(MotionSkill):
         bb.PLAN: "the current step (when no s is given)",
         bb.CHANNEL: "the perceived channel",
         bb.GASKET: "the perceived gasket",
+        bb.FRAME: "the last look's camera (lay-downs off the channel stay in its view)",
     }
     WRITES: ClassVar[dict[str, str]] = {
         bb.LAST_PLACE: "where the gasket was laid (channel u)"}
@@ -216,6 +218,17 @@ class PickPlace(MotionSkill):
         names one (the robot's robot.yaml box), else the project's (the twin's)."""
         box = getattr(self.backend, "workspace", None)
         return box if isinstance(box, Workspace) else WORKSPACE
+
+    def laid_in_view(self, start: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """target (a lay-down or a drag's end off the channel) pulled back towards start to
+        lie VIEW_MARGIN_PX inside the last look's image: the workspace box reaches past the
+        overhead image near the robot's base, and a rope laid there cannot be seen end to end.
+        Unchanged without a look (no /frame)."""
+        frame = self.read(bb.FRAME)
+        if frame is None:
+            return np.asarray(target, dtype=float)[:2]
+        z = frame.camera.table_z + self.rope_radius
+        return pulled_into_view(frame.camera, start, target, VIEW_MARGIN_PX, z)
 
     def gripper(self) -> Gripper:
         """The params the grasp geometry uses."""

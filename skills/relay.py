@@ -4,9 +4,9 @@ the table farther from the channel.
 A way out of a wall-blocked pick (/last_failure code wall_blocked): the rope is picked at the
 nearest point the open jaws can reach (up to max_pick_shift along it, farther than a pick-place
 looks) and laid down on the table `away` metres farther from the channel, so it drags the
-blocked stretch off the wall with it (where the workspace box's edge is nearer than that, only
-as far as the box allows). Nothing is placed in the channel: the step's own pick-place
-follows, on a fresh look.
+blocked stretch off the wall with it (where the workspace box's edge or the camera image's is
+nearer than that, only as far as the box allows and the camera still sees it). Nothing is
+placed in the channel: the step's own pick-place follows, on a fresh look.
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ class Relay(pick_place.PickPlace):
         xy, away, _ = away_from_wall(gasket, channel, channel_def(channel_est.kind),
                                      t.gasket_s, flipped)
         box = self.workspace()
-        down = box.pulled_in(xy, xy + self.params.away * away, self.params.edge_margin)
+        down = box.pulled_in(xy, self.laid_in_view(xy, xy + self.params.away * away),
+                             self.params.edge_margin)
         if down is None:
             raise PlaceOutOfBox(f"the rope at s={t.gasket_s:.3f} ({xy[0]:.4f}, {xy[1]:.4f}) "
                                 "m lies outside the workspace box: nowhere to lay it down")

@@ -78,7 +78,9 @@ class RollOffWall(pick_place.PickPlace):
         lateral = max(float(np.dot(xy - centre, away)),
                       spec.body_width / 2 + p.pad_thickness + p.pad_clearance)
         start = centre + lateral * away
-        return start, start + p.distance * away, math.atan2(t[1], t[0]) + math.pi / 2
+        # the rope rolls ahead of the jaws: their end stays inside the camera's view
+        end = self.laid_in_view(start, start + p.distance * away)
+        return start, end, math.atan2(t[1], t[0]) + math.pi / 2
 
     def motions(self) -> Motions:
         p = self.params

@@ -4,7 +4,9 @@
 version: 1
 subtrees:
   look_all:
-    doc: clear the camera's view, then perceive channel and gasket (the channel once only)
+    doc: clear the camera's view, then perceive channel and gasket (the channel once only); a
+      gasket running out of the image is brought back into view (into_view) before a partial
+      one is accepted
     tree:
       sequence:
         name: look at all
@@ -15,15 +17,36 @@ subtrees:
               children:
                 - perceive: {}
                 - perceive: {name: perceive gasket, what: gasket}
+                - into_view: {}
                 - perceive: {name: perceive partial gasket, what: gasket, min_visible: 0.6}
                 - failure_is_success:
                     name: keep the last estimate
                     child: {perceive: {name: perceive again, what: gasket}}
 
+  into_view:
+    doc: when the gasket runs out of the camera's image (/last_failure gasket_out_of_view),
+      look at the part in view, pick it just inside the edge it leaves by and lay it further
+      in (the hidden stretch trails after it), then look again for the whole of it; twice at
+      most (a long hidden stretch may need two lay-downs)
+    tree:
+      retry:
+        name: bring it into view
+        num_failures: 2
+        child:
+          sequence:
+            name: into view
+            children:
+              - failure_is: {code: gasket_out_of_view}
+              - perceive: {name: perceive what is in view, what: gasket, min_visible: 0.2}
+              - bring_into_view: {}
+              - clear_view: {name: clear the view again}
+              - perceive: {name: perceive gasket brought in, what: gasket}
+
   look:
     doc: clear the channel and the gasket from the camera's view at the nearest pose (no trip
-      home), then perceive the gasket (the channel is fixed), accepting one that runs out of
-      the image there (the fixed camera sees no more of it from home); failing that, from home, accept
+      home), then perceive the gasket (the channel is fixed); one that runs out of the image is
+      brought back into view (into_view), failing that accepted partly out of view there
+      (the fixed camera sees no more of it from home); failing that, from home, accept
       a gasket partly out of view, or keep the last estimate, rather than stop
     tree:
       selector:
@@ -37,6 +60,7 @@ subtrees:
                     name: perceive nearby
                     children:
                       - perceive: {name: perceive gasket nearby, what: gasket}
+                      - into_view: {}
                       - sequence:
                           name: partly out of the image
                           children:
