@@ -50,7 +50,8 @@ def test_a_gasket_out_of_view_is_brought_in_and_seen_end_to_end() -> None:
         hidden = ~in_view(camera, twin.truth().vertices[:, :2], 0.0, z)
         # the scene is the one meant: a stretch of it lies out of the image, near the base end
         assert 0.1 < hidden.mean() < 0.35 and hidden[0]
-        assert isinstance(perceive_scene(before).error, GasketOutOfView)
+        error = perceive_scene(before).error
+        assert isinstance(error, GasketOutOfView) and "at its bottom edge" in str(error)
         assert look_all(twin) == "SUCCESS"
         after, truth = twin.capture("overhead"), twin.truth()
     # the whole rope now lies in the image, and a look sees it end to end

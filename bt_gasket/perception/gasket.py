@@ -94,9 +94,11 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         raise GasketOccluded(f"the gasket is seen in {len(parts)} pieces: {blocker} hides part "
                              "of it")
     mask = with_shaded_flank(parts[0], seg, diameter_px)
-    out_of_view = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+    edges = _edges_touched(mask)
+    out_of_view = bool(edges)
     if out_of_view and min_visible >= MIN_VISIBLE:
-        raise GasketOutOfView("the gasket runs out of the image; it cannot be seen end to end")
+        raise GasketOutOfView(f"the gasket runs out of the image at its {edges}; it cannot be "
+                              "seen end to end")
     rows, cols = np.nonzero(mask)
     y0, x0 = max(int(rows.min()) - 3, 0), max(int(cols.min()) - 3, 0)
     crop = mask[y0:int(rows.max()) + 4, x0:int(cols.max()) + 4]
@@ -133,7 +135,7 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         if out_of_view:
             raise GasketOutOfView(
                 f"only {length * 1000:.0f} mm of the {spec.length * 1000:.0f} mm gasket is in "
-                f"view (need {min_visible:.0%}): it runs out of the image")
+                f"view (need {min_visible:.0%}): it runs out of the image at its {edges}")
         raise GasketOccluded(
             f"only {length * 1000:.0f} mm of the {spec.length * 1000:.0f} mm gasket is seen end "
             f"to end: part of it is hidden{_by(frame.in_view)} or lifted")
@@ -148,6 +150,17 @@ def detect_gasket(frame: Frame, channel: ChannelEstimate | None = None, *,
         GasketEstimate(centreline=world, endpoints=np.vstack([world[0], world[-1]]),
                        length=length),
         path_px, mask, out_of_view)
+
+
+def _edges_touched(mask: np.ndarray) -> str:
+    """The image edges the gasket's region touches, in words ('' for none): which side the
+    rope leaves the view by, for the log and the person reading it."""
+    named = (("top", mask[0]), ("bottom", mask[-1]), ("left", mask[:, 0]),
+             ("right", mask[:, -1]))
+    touched = [name for name, row in named if row.any()]
+    if not touched:
+        return ""
+    return " and ".join(touched) + (" edges" if len(touched) > 1 else " edge")
 
 
 NARROW = 0.7  # a white region narrower than this share of the rope's width is half shaded
