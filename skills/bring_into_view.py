@@ -2,18 +2,19 @@
 
 The recovery for "the gasket runs out of the image" (/last_failure code gasket_out_of_view):
 the overhead camera does not see the whole workspace box (on the twin, the strip of table
-near the robot's base below about y = -0.31 m), and a gasket that leaves the image cannot be
+near the robot's base below about y = -0.38 m), and a gasket that leaves the image cannot be
 seen end to end, so every plan on it is a guess about the hidden part. A person picks the
 rope just inside the edge where it leaves the view and lays it down further in, the hidden
 stretch trailing after it; the next look then sees both ends.
 
 It needs a look that accepted the partial gasket (`perceive` with `min_visible` below 0.85):
 its end at the image edge is where the rope leaves the view. The pick is `inset` along the
-rope from that end (the jaws then close on rope the camera saw), found as a pick-place finds
-one (clear of the wall, inside the workspace box). The lay-down moves it the hidden length
-plus `extra` (at most `max_distance`) away from that edge and across the rope, so the rope
-bends in rather than being pushed into itself, and stays `margin_px` inside the image and
-inside the workspace box.
+rope from that end (the jaws then close on rope the camera saw), further along where the arm
+does not reach there (beside the robot's base), found as a pick-place finds one (clear of
+the wall, inside the workspace box). The lay-down moves it the hidden length plus `extra`
+(at most `max_distance`) away from that edge and across the rope, away from the rest of it,
+so the rope bends in rather than being pushed along or laid across itself; it stays
+`margin_px` inside the image and inside the workspace box.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class BringIntoViewParams(pick_place.PickPlaceParams):
                               "move to reach a point the arm reaches (near the robot's base)")
     reach_margin: float = Field(0.03, ge=0, description="m the pick stays inside the "
                                 "reachable area (clear of the base's folded-wrist zone)")
-    max_distance: float = Field(0.16, gt=0, le=0.4, description="m: the longest lay-down")
+    max_distance: float = Field(0.2, gt=0, le=0.4, description="m: the longest lay-down")
     edge_px: float = Field(4.0, ge=0, description="px: an end this close to the image edge "
                            "is where the rope leaves the view")
     margin_px: float = Field(VIEW_MARGIN_PX, ge=0, description="px the lay-down stays inside "
@@ -126,16 +127,19 @@ class BringIntoView(pick_place.PickPlace):
         near = edge_distance_px(camera, gasket_est.endpoints, z)
         end = np.asarray(gasket_est.endpoints[int(np.argmin(near))], dtype=float)
         pick = np.array([t.pick.x, t.pick.y])
-        # away from the edge, and across the rope towards the inside: a rope running straight
-        # out of the image is bent in, not pushed along itself
+        # away from the edge, and across the rope away from the rest of it: a rope running
+        # straight out of the image is bent in, not pushed along or laid across itself
         n_in = inward(camera, end, z)
         tangent = end - pick
         tangent = tangent / max(float(np.linalg.norm(tangent)), 1e-9)
         across = np.array([-tangent[1], tangent[0]])
-        if float(across @ n_in) < 0:
+        body = np.asarray(gasket_est.centreline, dtype=float).mean(axis=0) - pick
+        if float(across @ body) > 0:
             across = -across
         direction = n_in + across
         direction = direction / max(float(np.linalg.norm(direction)), 1e-9)
+        if float(direction @ n_in) < 0.5:  # across points back out: straight in instead
+            direction = n_in
         hidden = max(p.gasket_length - gasket_est.length, 0.0)
         distance = min(hidden + p.extra, p.max_distance)
         down = pulled_into_view(camera, pick, pick + distance * direction, p.margin_px, z)
