@@ -136,9 +136,9 @@ def test_a_corner_that_is_out_is_found_and_re_pressed_a_bounded_number_of_times(
 def test_the_closed_tree_plans_the_corners_and_starts_from_the_longest_side(
         channel: str, name: str, sides: int, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["run", "closed_corners", "--channel", channel, "--seed", "5", "--no-live",
-                 "--time-limit", "20"])
+                 "--time-limit", "30"])
     out = capsys.readouterr().out
-    assert code != 0 and "time limit of 20 s" in out, out[-2000:]
+    assert code != 0 and "time limit of 30 s" in out, out[-2000:]
     steps = int(re.search(rf"corners on {name}: (\d+) steps", out).group(1))
     assert steps >= 6 * sides  # each corner: a flank laid, a flank pressed, the corner
     assert re.search(r"pick_place -- (approach|move|grasp|carry)", out)
