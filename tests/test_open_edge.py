@@ -89,8 +89,11 @@ def test_the_pick_place_picks_inside_the_box_where_the_rope_runs_past_its_edge()
         ends = twin.truth().vertices[[0, -1], 1]
         assert np.all(ends > WORKSPACE.ymax + 0.01), ends  # the scene: both ends past the edge
         root = load_tree_string(
+            # a look that accepts the gasket partly out of view (look_all would first bring it
+            # into view: the scene is a rope the robot must pick past the box's edge)
             "version: 1\ninclude: [common.yaml]\nroot:\n  sequence:\n    children:\n"
-            "      - look_all: {}\n      - pick_place: {gasket_s: 0.07, channel_s: 0.07}\n",
+            "      - home: {}\n      - perceive: {min_visible: 0.6}\n"
+            "      - pick_place: {gasket_s: 0.07, channel_s: 0.07}\n",
             base=str(TREES))
         result = run_tree(root, twin, time_limit=120.0)
         failure = py_trees.blackboard.Blackboard.storage.get(bb.LAST_FAILURE)
