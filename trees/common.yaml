@@ -61,7 +61,10 @@ subtrees:
     doc: ways out of a wall-blocked pick (/last_failure wall_blocked), gentlest first - the
       jaws turned to lie along the wall, a narrower opening, the pads tight to the wall, the
       rope rolled off the wall with the closed jaws (twice, looking after each), the rope
-      picked further along and re-laid; each then picks again, and presses the point before
+      picked further along and re-laid, and last (a rope snug along the wall its whole length,
+      where none of those finds a pick) the rope slid along the channel by its nearer end and
+      out past the channel's end, which pulls it taut off an arc's inner wall; each then picks
+      again, and presses the point before
       the jaws lift (a rope released beside the wall springs back to it). Within 4 cm of a
       place where rolls already left the pick wall-blocked in this run (a rope along an arc
       barely rolls) the re-lay is tried before the rolls; the rolls still follow if it fails,
@@ -109,6 +112,14 @@ subtrees:
                       - relay: {wall_margin: 0.0015, rope_clearance: 0.001}
                       - look: {}
                       - place_press: {name: pick after re-laying, low_carry: false,
+                                      wall_margin: 0.0015, rope_clearance: 0.001,
+                                      yaw_offsets: [0, 30, -30, 55, -55]}
+                - sequence:
+                    name: slide it out by its end
+                    children:
+                      - drag_along: {}
+                      - look: {}
+                      - place_press: {name: pick after sliding, low_carry: false,
                                       wall_margin: 0.0015, rope_clearance: 0.001,
                                       yaw_offsets: [0, 30, -30, 55, -55]}
 

@@ -1,0 +1,128 @@
+"""DragAlong: pull a rope lying snug along the wall by one end, along the channel and past its end.
+
+A way out of a wall-blocked pick (/last_failure code wall_blocked) where every other one has
+failed: a rope lying against the channel's inner (concave) side all along it has no point a
+pad fits beside, rolls barely move it (a rope bent along an arc barely rolls) and the re-lay
+needs a pick too. A person pins it near one end with a fingertip and slides that end along the
+channel and out past the channel's end: the rope behind is pulled taut, and a taut rope on the
+concave side of an arc takes the chord, away from the wall, so the next pick finds room for a
+pad; the pulled end lies past the channel's end, where no wall is. The closed jaws press the
+rope's top as the roll does (the descent force-guarded, the pads' wall-side edge off the body),
+then follow the channel at that offset, and past its end go straight on along its last tangent.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+
+from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
+from bt_gasket.planning import speeds
+from bt_gasket.planning.grasp import PickOutOfBox
+from bt_gasket.skill import Motions
+
+from . import pick_place
+
+
+class DragAlongParams(pick_place.PickPlaceParams):
+    end: Literal["nearer", "start", "end"] = Field("nearer", description="which end of the "
+                                                    "gasket is pulled: the one nearer the "
+                                                    "wanted point, its start (s=0) or its end")
+    grip_from_end: float = Field(0.05, gt=0, le=0.2, description="m along the gasket from "
+                                 "the pulled end where the jaws press it")
+    distance: float = Field(0.15, gt=0, le=0.3, description="m the jaws slide the rope along "
+                            "the channel (past its end, straight on; cut short at the "
+                            "workspace box's edge). On the twin's curved channel 80 mm left "
+                            "the middle 2 mm off the wall, 150 mm 9-11 mm (a pad's room)")
+    down_force: float = Field(10.0, gt=0, le=30.0, description="N: the press that feels the "
+                              "rope's top; the slide holds the height where it was felt")
+    squeeze: float = Field(0.002, ge=0, le=0.004, description="m: the slide runs this far "
+                           "below the felt height, to hold the rope as it is pulled")
+    drag_speed: float = Field(0.01, gt=0, le=0.1, description="m/s of the slide")
+    step: float = Field(0.005, gt=0, le=0.02, description="m between waypoints along the "
+                        "channel (the slide follows its curve)")
+    pad_clearance: float = Field(0.0015, ge=0, le=0.01, description="m: the closed pads' "
+                                 "wall-side edge stays this far off the channel body's side")
+    height: float = Field(0.03, gt=0, description="m above the rope's top to approach from")
+    feel_from: float = Field(0.008, gt=0, le=0.03, description="m above the top of a rope "
+                             "lying on the table where the descent slows to feel for it")
+    feel_depth: float = Field(0.006, gt=0, le=0.013, description="m below that top the feel "
+                              "may go before it counts as no rope there")
+
+
+class DragAlong(pick_place.PickPlace):
+    """Press the rope near one end with the closed jaws and slide it along the channel and out
+    past its end (a way out for a rope snug along the wall its whole length)."""
+
+    Params = DragAlongParams
+    params: DragAlongParams
+    WRITES: ClassVar[dict[str, str]] = {}
+
+    def path(self) -> list[tuple[float, float, float]]:
+        """(x, y, yaw) waypoints of the slide, the first where the jaws press the rope; the
+        slide stops at the last one inside the workspace box (PickOutOfBox: none is)."""
+        p = self.params
+        _, spec, channel, gasket, g, _, _, flipped = self.located()
+        phys_wanted = 1.0 - g if flipped else g
+        if p.end == "nearer":
+            pulled = 0.0 if phys_wanted <= 0.5 else 1.0
+        else:
+            pulled = 0.0 if (p.end == "start") != flipped else 1.0
+        g_len = max(gasket.length, 1e-6)
+        grip = min(p.grip_from_end / g_len, 0.5)
+        phys = grip if pulled == 0.0 else 1.0 - grip
+        xy = np.asarray(gasket.point(phys), dtype=float)
+        u0, _ = channel.nearest(xy)
+        u_end, _ = channel.nearest(np.asarray(gasket.point(pulled), dtype=float))
+        sign = 1.0 if u_end > u0 or (u_end == u0 and u0 >= 0.5) else -1.0
+        centre = np.asarray(channel.point(u0), dtype=float)
+        t0 = channel.tangent(u0)
+        normal0 = np.array([-t0[1], t0[0]])
+        side = 1.0 if float(np.dot(xy - centre, normal0)) >= 0 else -1.0
+        lateral = max(abs(float(np.dot(xy - centre, normal0))),
+                      spec.body_width / 2 + p.pad_thickness + p.pad_clearance)
+        c_len = max(channel.length, 1e-6)
+        box = self.workspace()
+        out: list[tuple[float, float, float]] = []
+        n = max(math.ceil(p.distance / p.step), 1)
+        for k in range(n + 1):
+            d = k * p.distance / n
+            u = u0 + sign * d / c_len
+            inside = min(max(u, 0.0), 1.0)
+            t = channel.tangent(inside)
+            normal = np.array([-t[1], t[0]])
+            point = (np.asarray(channel.point(inside), dtype=float) + side * lateral * normal
+                     + (u - inside) * c_len * t)  # past the end: straight on
+            if not box.contains_xy(float(point[0]), float(point[1]), p.edge_margin):
+                break
+            out.append((float(point[0]), float(point[1]), math.atan2(t[1], t[0]) + math.pi / 2))
+        if len(out) < 2:
+            raise PickOutOfBox(f"the rope {1000 * p.grip_from_end:.0f} mm from its "
+                               f"{'start' if pulled == 0.0 else 'end'} lies at the workspace "
+                               "box's edge: no room to slide it along the channel")
+        return out
+
+    def motions(self) -> Motions:
+        p = self.params
+        path = self.path()
+        x0, y0, yaw0 = path[0]
+        top = 2 * self.rope_radius  # of a rope lying on the table; the feel finds the real one
+        above = Pose(x0, y0, top + p.height, yaw0)
+        self._stage = "feel"
+        yield Release(width=0.0)
+        yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
+        yield MoveTo(above.moved(dz=p.feel_from - p.height), speeds.NEAR)
+        info = yield PressUntil(force_n=p.down_force, max_travel=p.feel_from + p.feel_depth,
+                                speed=speeds.PRESS_CONTACT)
+        z = float(info.get("contact_z", top)) - p.squeeze
+        self._stage = "drag"
+        for x, y, yaw in path[1:]:
+            yield MoveTo(Pose(x, y, z, yaw), p.drag_speed)
+        x1, y1, yaw1 = path[-1]
+        yield MoveTo(Pose(x1, y1, z + p.height, yaw1), speeds.NEAR)
+        self._stage = "done"
+        self.feedback_message = (f"slid the rope {1000 * p.distance:.0f} mm along the channel "
+                                 f"by its end (felt its top at {1000 * (z + p.squeeze):.1f} mm)")
