@@ -21,7 +21,7 @@ from pydantic import Field
 
 from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import speeds
-from bt_gasket.planning.grasp import PickOutOfBox
+from bt_gasket.planning.grasp import PickBlocked, PickOutOfBox
 from bt_gasket.skill import Motions
 
 from . import pick_place
@@ -42,6 +42,12 @@ class DragAlongParams(pick_place.PickPlaceParams):
     squeeze: float = Field(0.002, ge=0, le=0.004, description="m: the slide runs this far "
                            "below the felt height, to hold the rope as it is pulled")
     drag_speed: float = Field(0.01, gt=0, le=0.1, description="m/s of the slide")
+    min_from_end: float = Field(0.0, ge=0, le=0.5, description="m along the gasket the "
+                                "wanted point must lie from the pulled end: nearer, the slide "
+                                "carries that stretch out past the channel's end, and the "
+                                "pick then lays it there (held-out curved 413 at s=0.045, "
+                                "30 mm: nine slides, each undoing the last, to the time "
+                                "limit; 0: no such check)")
     step: float = Field(0.005, gt=0, le=0.02, description="m between waypoints along the "
                         "channel (the slide follows its curve)")
     pad_clearance: float = Field(0.0015, ge=0, le=0.01, description="m: the closed pads' "
@@ -72,6 +78,11 @@ class DragAlong(pick_place.PickPlace):
         else:
             pulled = 0.0 if (p.end == "start") != flipped else 1.0
         g_len = max(gasket.length, 1e-6)
+        from_end = abs(phys_wanted - pulled) * g_len
+        if from_end < p.min_from_end:
+            raise PickBlocked(f"the wanted point s={g:.3f} lies {1000 * from_end:.0f} mm from "
+                              f"the gasket's end, under {1000 * p.min_from_end:.0f} mm: a slide "
+                              "by that end would carry it past the channel's end")
         grip = min(p.grip_from_end / g_len, 0.5)
         phys = grip if pulled == 0.0 else 1.0 - grip
         xy = np.asarray(gasket.point(phys), dtype=float)
