@@ -6,8 +6,10 @@ pad fits beside, rolls barely move it (a rope bent along an arc barely rolls) an
 needs a pick too. A person pins it near one end with a fingertip and slides that end along the
 channel and out past the channel's end: the rope behind is pulled taut, and a taut rope on the
 concave side of an arc takes the chord, away from the wall, so the next pick finds room for a
-pad; the pulled end lies past the channel's end, where no wall is. The closed jaws press the
-rope's top as the roll does (the descent force-guarded, the pads' wall-side edge off the body),
+pad; the pulled end lies past the channel's end, where no wall is. A wanted point between the
+jaws and the pulled end is pushed along, not pulled taut: it is slid only until it lies just
+past the channel's end, clear of the wall, where the next pick finds it. The closed jaws press
+the rope's top as the roll does (the descent force-guarded, the pads' wall-side edge off the body),
 then follow the channel at that offset, and past its end go straight on along its last tangent.
 """
 
@@ -21,7 +23,7 @@ from pydantic import Field
 
 from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import speeds
-from bt_gasket.planning.grasp import PickBlocked, PickOutOfBox
+from bt_gasket.planning.grasp import PickOutOfBox
 from bt_gasket.skill import Motions
 
 from . import pick_place
@@ -42,12 +44,13 @@ class DragAlongParams(pick_place.PickPlaceParams):
     squeeze: float = Field(0.002, ge=0, le=0.004, description="m: the slide runs this far "
                            "below the felt height, to hold the rope as it is pulled")
     drag_speed: float = Field(0.01, gt=0, le=0.1, description="m/s of the slide")
-    min_from_end: float = Field(0.0, ge=0, le=0.5, description="m along the gasket the "
-                                "wanted point must lie from the pulled end: nearer, the slide "
-                                "carries that stretch out past the channel's end, and the "
-                                "pick then lays it there (held-out curved 413 at s=0.045, "
-                                "30 mm: nine slides, each undoing the last, to the time "
-                                "limit; 0: no such check)")
+    end_clear: float = Field(0.03, ge=0, le=0.15, description="m: a wanted point between "
+                             "the jaws and the pulled end is pushed, not pulled taut, so the "
+                             "slide stops once it lies this far past the channel's end (on the "
+                             "twin's snug scene, a point 30 mm from the rope's end: slides of "
+                             "40-42 mm let the pick seat it, 32 mm left it off the channel, 52 "
+                             "mm and more a pick stopped on the body, 150 mm laid it on the "
+                             "mouth). 0: the full distance")
     step: float = Field(0.005, gt=0, le=0.02, description="m between waypoints along the "
                         "channel (the slide follows its curve)")
     pad_clearance: float = Field(0.0015, ge=0, le=0.01, description="m: the closed pads' "
@@ -66,6 +69,7 @@ class DragAlong(pick_place.PickPlace):
     Params = DragAlongParams
     params: DragAlongParams
     WRITES: ClassVar[dict[str, str]] = {}
+    _distance: float = 0.0  # m: the slide path() planned (cut short for a point at the end)
 
     def path(self) -> list[tuple[float, float, float]]:
         """(x, y, yaw) waypoints of the slide, the first where the jaws press the rope; the
@@ -79,10 +83,6 @@ class DragAlong(pick_place.PickPlace):
             pulled = 0.0 if (p.end == "start") != flipped else 1.0
         g_len = max(gasket.length, 1e-6)
         from_end = abs(phys_wanted - pulled) * g_len
-        if from_end < p.min_from_end:
-            raise PickBlocked(f"the wanted point s={g:.3f} lies {1000 * from_end:.0f} mm from "
-                              f"the gasket's end, under {1000 * p.min_from_end:.0f} mm: a slide "
-                              "by that end would carry it past the channel's end")
         grip = min(p.grip_from_end / g_len, 0.5)
         phys = grip if pulled == 0.0 else 1.0 - grip
         xy = np.asarray(gasket.point(phys), dtype=float)
@@ -96,11 +96,17 @@ class DragAlong(pick_place.PickPlace):
         lateral = max(abs(float(np.dot(xy - centre, normal0))),
                       spec.body_width / 2 + p.pad_thickness + p.pad_clearance)
         c_len = max(channel.length, 1e-6)
+        distance = p.distance
+        if p.end_clear > 0 and from_end <= p.grip_from_end:
+            u_w, _ = channel.nearest(np.asarray(gasket.point(phys_wanted), dtype=float))
+            to_end = (u_w if sign < 0 else 1.0 - u_w) * c_len
+            distance = min(distance, to_end + p.end_clear)
+        self._distance = distance
         box = self.workspace()
         out: list[tuple[float, float, float]] = []
-        n = max(math.ceil(p.distance / p.step), 1)
+        n = max(math.ceil(distance / p.step), 1)
         for k in range(n + 1):
-            d = k * p.distance / n
+            d = k * distance / n
             u = u0 + sign * d / c_len
             inside = min(max(u, 0.0), 1.0)
             t = channel.tangent(inside)
@@ -135,5 +141,6 @@ class DragAlong(pick_place.PickPlace):
         x1, y1, yaw1 = path[-1]
         yield MoveTo(Pose(x1, y1, z + p.height, yaw1), speeds.NEAR)
         self._stage = "done"
-        self.feedback_message = (f"slid the rope {1000 * p.distance:.0f} mm along the channel "
-                                 f"by its end (felt its top at {1000 * (z + p.squeeze):.1f} mm)")
+        self.feedback_message = (f"slid the rope {1000 * self._distance:.0f} mm along the "
+                                 f"channel by its end (felt its top at "
+                                 f"{1000 * (z + p.squeeze):.1f} mm)")

@@ -103,3 +103,52 @@ def test_the_shipped_pick_subtree_slides_a_snug_rope_out_when_the_others_fail() 
         seated = twin.truth().vertices[:, :2]  # binary's first step: the middle, pressed in
         n = len(seated)
         assert float(np.min(CENTRE.distances(seated[n // 2 - 2: n // 2 + 3]))) < 0.006
+
+
+AT_END = "gasket_s: 0.045, channel_s: 0.0"  # 30 mm from the rope's end, at the channel's end
+
+
+def lateral(twin: MujocoBackend, first: int, last: int) -> np.ndarray:
+    """Distances, m, of the rope's vertices first..last-1 from the channel's centre line."""
+    return CENTRE.distances(twin.truth().vertices[first:last, :2])
+
+
+@pytest.mark.twin
+def test_a_snug_rope_wanted_at_its_very_end_is_slid_just_past_the_channel_end_and_seated() -> None:
+    """The wanted point lies between the jaws and the pulled end: the slide pushes it, so it
+    stops just past the channel's end (a full 150 mm slide laid it on the mouth, 9-20 mm off
+    the centre line, held-out curved 413's tail)."""
+    with MujocoBackend("curved", 0, channel_pose=(0.0, 0.0, 0.0),
+                       gasket_xy=snug_along_the_inner_wall()) as twin:
+        result, failure, _ = run(twin, "look_all: {}",
+                                 f"place_press: {{{AT_END}, low_carry: false, {TIGHT}}}")
+        assert failure is not None and failure.code == bb.FailureCode.WALL_BLOCKED, failure
+        result, failure, said = run(twin, "look_all: {}", f"drag_along: {{{AT_END}}}")
+        assert result.status == "SUCCESS", (result.reason, failure)
+        slid_mm = float(said["drag_along"].split()[3])
+        assert 35 <= slid_mm <= 50, said  # to 30 mm past the channel's end, not 150 mm
+        result, failure, said = run(twin, "look_all: {}",
+                                    f"place_press: {{{AT_END}, low_carry: false, {TIGHT}}}")
+        assert result.status == "SUCCESS", (result.reason, failure)
+        assert said["place_press"].startswith("placed and pressed"), said
+        n = len(twin.truth().vertices)  # the wanted stretch (s 0.04-0.07) lies in the channel
+        first = round(0.04 * (n - 1))
+        assert float(np.max(lateral(twin, first, first + 3))) < 0.003
+
+
+@pytest.mark.twin
+def test_the_pick_subtree_does_not_slide_again_where_a_slide_was_in_vain() -> None:
+    """The run's memory bounds the slides: where one already left the pick wall-blocked, the
+    slide is skipped and the pick subtree fails with the wall's reason (no time-limit tail)."""
+    with MujocoBackend("curved", 0, channel_pose=(0.0, 0.0, 0.0),
+                       gasket_xy=snug_along_the_inner_wall()) as twin:
+        result, failure, said = run(
+            twin, "look_all: {}", "plan: {strategy: binary}",
+            f"failure_is_success: {{child: {{place_press: {{low_carry: false, {TIGHT}}}}}}}",
+            "failure_is_success: {child: {note_in_vain: {name: note, what: drag}}}",
+            "pick: {}")
+        assert result.status == "FAILURE", result.reason
+        assert failure is not None and failure.code == bb.FailureCode.WALL_BLOCKED, failure
+        assert said["slid in vain here"].startswith("drag failed 0 mm from here"), said
+        assert said["note"].startswith("drag in vain at s"), said
+        assert not said.get("drag_along"), said  # never ticked

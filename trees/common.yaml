@@ -63,7 +63,9 @@ subtrees:
       rope rolled off the wall with the closed jaws (twice, looking after each), the rope
       picked further along and re-laid, and last (a rope snug along the wall its whole length,
       where none of those finds a pick) the rope slid along the channel by its nearer end and
-      out past the channel's end, which pulls it taut off an arc's inner wall; each then picks
+      out past the channel's end, which pulls it taut off an arc's inner wall (a point between
+      the jaws and that end slid only until it clears the channel's end; not again within 4 cm
+      of a place where a slide already left the pick wall-blocked); each then picks
       again, and presses the point before
       the jaws lift (a rope released beside the wall springs back to it). Within 4 cm of a
       place where rolls already left the pick wall-blocked in this run (a rope along an arc
@@ -117,11 +119,18 @@ subtrees:
                 - sequence:
                     name: slide it out by its end
                     children:
+                      - inverter:
+                          name: not slid in vain here
+                          child: {tried_in_vain: {name: slid in vain here, what: drag}}
                       - drag_along: {}
                       - look: {}
-                      - place_press: {name: pick after sliding, low_carry: false,
-                                      wall_margin: 0.0015, rope_clearance: 0.001,
-                                      yaw_offsets: [0, 30, -30, 55, -55]}
+                      - selector:
+                          name: pick after sliding, or note it was in vain
+                          children:
+                            - place_press: {name: pick after sliding, low_carry: false,
+                                            wall_margin: 0.0015, rope_clearance: 0.001,
+                                            yaw_offsets: [0, 30, -30, 55, -55]}
+                            - note_in_vain: {what: drag}
 
   pick:
     doc: pick the gasket at s and lay it at s with the place skill given (re-grasp on a
