@@ -73,7 +73,7 @@ def test_a_non_tree_file_as_the_tree_is_not_quoted_either(capsys, layout) -> Non
 def test_the_shipped_trees_include_common_from_their_folder(capsys) -> None:
     assert main(["validate", "binary_plus", "zipper"]) == 0
     out = capsys.readouterr().out
-    assert "binary_plus: ok (3423 nodes)" in out and "zipper: ok" in out
+    assert "binary_plus: ok (3519 nodes)" in out and "zipper: ok" in out
 
 
 def test_an_alias_bomb_is_refused_at_the_alias(tmp_path, capsys) -> None:

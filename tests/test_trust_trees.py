@@ -26,9 +26,9 @@ def test_trees_lists_every_shipped_tree_with_its_description(capsys) -> None:
 def test_a_shipped_tree_runs_by_name_from_another_folder(tmp_path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)  # no trees/ here
     assert main(["validate", "binary_plus", "zipper.yaml"]) == 0
-    assert "binary_plus: ok (3423 nodes)" in capsys.readouterr().out
+    assert "binary_plus: ok (3519 nodes)" in capsys.readouterr().out
     assert main(["show", "binary"]) == 0
-    assert "binary: 2259 nodes" in capsys.readouterr().out
+    assert "binary: 2323 nodes" in capsys.readouterr().out
 
 
 def test_a_path_is_still_a_path_and_a_wrong_name_gets_a_hint(tmp_path, monkeypatch,
