@@ -130,7 +130,7 @@ subtrees:
                             - place_press: {name: pick after sliding, low_carry: false,
                                             wall_margin: 0.0015, rope_clearance: 0.001,
                                             yaw_offsets: [0, 30, -30, 55, -55]}
-                            - note_in_vain: {what: drag}
+                            - note_in_vain: {name: note the slide in vain, what: drag}
 
   pick:
     doc: pick the gasket at s and lay it at s with the place skill given (re-grasp on a
