@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_gasket import blackboard as bb
 from bt_gasket.blackboard import FailureCode
 from bt_gasket.errors import BtGasketError
-from bt_gasket.evaluation.vision import MIN_SECTION, raised_sections
+from bt_gasket.evaluation.vision import MIN_SECTION, channel_length, channel_line, raised_sections
 from bt_gasket.planning import ChannelPath, gasket_path
 from bt_gasket.skill import Skill
 
@@ -66,7 +66,8 @@ class CheckAssembled(Skill):
         proud, note = self.proud_sections(channel)
         if proud:
             where = ", ".join(f"s={a:.2f}-{b:.2f}" for a, b in proud)
-            mm = sum(b - a for a, b in proud) * path.length * 1000
+            # the length raised_sections tested against min_proud
+            mm = sum(b - a for a, b in proud) * channel_length(channel_line(channel)) * 1000
             return self.fail(f"{message}, but it stands proud of the rim at {where} "
                              f"({mm:.0f} mm): not pressed in there",
                              code=FailureCode.NOT_ASSEMBLED)

@@ -30,12 +30,13 @@ from pydantic import BaseModel, ConfigDict
 
 from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.evaluation.truth import Share, bin_label
-from bt_gasket.geometry.camera import Frame
+from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.geometry.paths import resample
 
 __all__ = [
     "ChannelLine",
+    "channel_length",
     "channel_line",
     "covered_samples",
     "front_masks",
@@ -165,15 +166,22 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
                    front_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(raised, ambiguous) per sample, from the front image and the overhead gasket mask.
 
-    `front_raw`, the unblurred front mask, adds the probe at rim + RIM_PROBE.
+    `front_raw`, the unblurred front mask, adds the probe at rim + RIM_PROBE. A probe's pixel
+    counts only where no seated rope further along the groove could show in it: where the
+    channel runs away from the camera, its far part is foreshortened into a few pixel rows
+    and a seated rope's top there (rim + 0.3 mm) images above a near probe at rim + 1 mm.
+    A sample whose rim probe is hidden so is ambiguous: the camera cannot tell 1 mm there.
     """
     cam = front.camera
     n = len(line.points)
+    seated = covered_samples(overhead_gasket, overhead, line)
     votes = np.zeros(n, int)
     for dz in RAISED_HEIGHTS:
-        probe = np.column_stack([line.points, np.full(n, line.rim + dz)])
-        votes += _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
+        px = cam.world_to_pixel(np.column_stack([line.points, np.full(n, line.rim + dz)]))
+        white = _lookup(front_gasket.astype(np.float32), px) > 0.5
+        votes += white & ~_seated_behind(px, line, cam, seated)
     raised = votes >= RAISED_VOTES
+    hidden = np.zeros(n, bool)
     if front_raw is not None:
         # half a pixel higher still: a rendered or real edge bleeds about that far, and near
         # the camera a seated rope's top (rim + 0.3 mm) then reads at up to rim + 1 mm
@@ -182,9 +190,32 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
         up = at + np.array([0.0, 0.0, 0.001])
         per_m = np.abs(cam.world_to_pixel(up)[:, 1] - px[:, 1]) / 0.001
         probe = at + np.column_stack([np.zeros((n, 2)), 0.5 / np.maximum(per_m, 1.0)])
-        raised |= _lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
+        px = cam.world_to_pixel(probe)
+        hidden = _seated_behind(px, line, cam, seated)
+        raised |= (_lookup(front_raw.astype(np.float32), px) > 0.5) & ~hidden
     ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
-    return raised, ambiguous
+    return raised, ambiguous | (hidden & ~raised)
+
+
+def _seated_behind(px: np.ndarray, line: ChannelLine, cam: CameraModel,
+                   seated: np.ndarray) -> np.ndarray:
+    """Per probe pixel: could a rope seated in the groove further from the camera show in it?
+
+    The seated rope is a chain of balls, one per sample, as wide as the groove, their tops at
+    rim + RIM_PROBE (the most a rope counted inserted stands); a ball images as a disc, and
+    the probe is hidden where one behind it reaches up to the pixel.
+    """
+    n = len(line.points)
+    top = np.column_stack([line.points, np.full(n, line.rim + RIM_PROBE)])
+    world_to_cam = np.linalg.inv(cam.cam_to_world)
+    depth = np.maximum((world_to_cam[:3, :3] @ top.T + world_to_cam[:3, 3:4])[2], 1e-6)
+    at = cam.world_to_pixel(top)
+    radius = cam.K[0, 0] * line.groove_width / 2 / depth  # px, per ball
+    du = np.abs(at[None, :, 0] - px[:, None, 0])  # [probe, ball]
+    reach = np.sqrt(np.maximum(radius[None, :] ** 2 - du ** 2, 0.0))
+    silhouette = at[None, :, 1] + radius[None, :] - reach  # the disc's top edge at that u
+    behind = seated[None, :] & (depth[None, :] > depth[:, None]) & (du < radius[None, :])
+    return np.asarray((behind & (silhouette <= px[:, None, 1])).any(axis=1))
 
 
 def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
@@ -194,6 +225,9 @@ def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
 
     What the final check and its re-press use: only the images and the perceived channel.
     Samples the front camera cannot judge (gasket lying behind them) count as not proud.
+    Each proud sample stands for half a sample spacing either side, so (to_s - from_s) times
+    the channel's length is the stretch's length, the one measure tested against
+    `min_length` and reported.
     """
     from bt_gasket.perception.segmentation import check_image, segment, smooth
 
@@ -205,16 +239,21 @@ def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
     proud = covered & raised & ~ambiguous
     n = len(proud)
     step = 1.0 / (n if line.closed else n - 1)
-    pts = np.vstack([line.points, line.points[:1]]) if line.closed else line.points
-    spacing = step * float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    length = channel_length(line)
     runs: list[list[int]] = []
     for i in np.flatnonzero(proud):
-        if runs and (i - runs[-1][1]) * spacing < min_length:  # a gap of a pixel or two
+        if runs and (i - runs[-1][1]) * step * length < min_length:  # a gap of a pixel or two
             runs[-1][1] = int(i)
         else:
             runs.append([int(i), int(i)])
-    sections = [(a * step, b * step) for a, b in runs if (b - a + 1) * spacing >= min_length]
-    return sections
+    ends = [(max((a - 0.5) * step, 0.0), min((b + 0.5) * step, 1.0)) for a, b in runs]
+    return [(a, b) for a, b in ends if (b - a) * length >= min_length]
+
+
+def channel_length(line: ChannelLine) -> float:
+    """The centreline's length, m (round the loop when closed)."""
+    pts = np.vstack([line.points, line.points[:1]]) if line.closed else line.points
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
 
 
 def _background_gasket(line: ChannelLine, eye: np.ndarray, overhead_gasket: np.ndarray,
