@@ -16,6 +16,9 @@ centreline:
   seated rope's top is 0.3 mm above the rim and stays below that probe).
   Rays through such a point go on down to the table behind it; where they would meet gasket
   the overhead image saw lying there, the point is ambiguous and left out of the estimate.
+  Where the channel runs away from the camera, a rope seated further along images above a
+  near probe; such a probe does not count, and a sample whose rim probe is so hidden is
+  ambiguous too.
 
 `iou` is the authors' own number: gasket mask vs aligned groove mask, intersection over union.
 """
