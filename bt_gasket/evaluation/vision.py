@@ -35,7 +35,7 @@ from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.evaluation.truth import Share, bin_label
 from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.channels import channel_def
-from bt_gasket.geometry.paths import resample
+from bt_gasket.geometry.paths import Polyline, resample
 
 __all__ = [
     "ChannelLine",
@@ -56,6 +56,8 @@ RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
 RIM_PROBE = 0.001  # m above the rim probed in the unblurred front mask (truth's tolerance)
 MIN_SECTION = 0.02  # m: a proud run shorter than this (about 5 samples) is pixel noise
 ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
+MARCH_STEP = 0.002  # m in plan between the points a probe's ray is tested at
+MARCH_REACH = 0.3  # m in plan past the probe: the ray is below the groove's floor by then
 NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
 
 
@@ -180,9 +182,9 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
     seated = covered_samples(overhead_gasket, overhead, line)
     votes = np.zeros(n, int)
     for dz in RAISED_HEIGHTS:
-        px = cam.world_to_pixel(np.column_stack([line.points, np.full(n, line.rim + dz)]))
-        white = _lookup(front_gasket.astype(np.float32), px) > 0.5
-        votes += white & ~_seated_behind(px, line, cam, seated)
+        at = np.column_stack([line.points, np.full(n, line.rim + dz)])
+        white = _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(at)) > 0.5
+        votes += white & ~_seated_behind(at, line, cam, seated)
     raised = votes >= RAISED_VOTES
     hidden = np.zeros(n, bool)
     if front_raw is not None:
@@ -193,32 +195,38 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
         up = at + np.array([0.0, 0.0, 0.001])
         per_m = np.abs(cam.world_to_pixel(up)[:, 1] - px[:, 1]) / 0.001
         probe = at + np.column_stack([np.zeros((n, 2)), 0.5 / np.maximum(per_m, 1.0)])
-        px = cam.world_to_pixel(probe)
-        hidden = _seated_behind(px, line, cam, seated)
-        raised |= (_lookup(front_raw.astype(np.float32), px) > 0.5) & ~hidden
+        hidden = _seated_behind(probe, line, cam, seated)
+        raised |= (_lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5) & ~hidden
     ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
     return raised, ambiguous | (hidden & ~raised)
 
 
-def _seated_behind(px: np.ndarray, line: ChannelLine, cam: CameraModel,
+def _seated_behind(probe: np.ndarray, line: ChannelLine, cam: CameraModel,
                    seated: np.ndarray) -> np.ndarray:
-    """Per probe pixel: could a rope seated in the groove further from the camera show in it?
+    """Per probe (N,3): does the camera's ray through it, followed on past it, meet a rope
+    seated in the groove before it meets a wall, the groove's floor or the table?
 
-    The seated rope is a chain of balls, one per sample, as wide as the groove, their tops at
-    rim + RIM_PROBE (the most a rope counted inserted stands); a ball images as a disc, and
-    the probe is hidden where one behind it reaches up to the pixel.
+    The seated rope's top is taken at rim + RIM_PROBE (the most a rope counted inserted
+    stands), its section a circle as wide as the groove. Below the rim the ray sees into the
+    groove only while it stays between the walls: looking along a groove (a channel running
+    away from the camera) it can meet the rope metres on; across one, the far wall stops it.
     """
-    n = len(line.points)
-    top = np.column_stack([line.points, np.full(n, line.rim + RIM_PROBE)])
-    world_to_cam = np.linalg.inv(cam.cam_to_world)
-    depth = np.maximum((world_to_cam[:3, :3] @ top.T + world_to_cam[:3, 3:4])[2], 1e-6)
-    at = cam.world_to_pixel(top)
-    radius = cam.K[0, 0] * line.groove_width / 2 / depth  # px, per ball
-    du = np.abs(at[None, :, 0] - px[:, None, 0])  # [probe, ball]
-    reach = np.sqrt(np.maximum(radius[None, :] ** 2 - du ** 2, 0.0))
-    silhouette = at[None, :, 1] + radius[None, :] - reach  # the disc's top edge at that u
-    behind = seated[None, :] & (depth[None, :] > depth[:, None]) & (du < radius[None, :])
-    return np.asarray((behind & (silhouette <= px[:, None, 1])).any(axis=1))
+    n, r = len(probe), line.groove_width / 2
+    ray = probe - cam.cam_to_world[:3, 3]
+    ahead = ray / np.maximum(np.linalg.norm(ray[:, :2], axis=1), 1e-9)[:, None]  # per m in plan
+    reach = np.arange(1, int(MARCH_REACH / MARCH_STEP) + 1) * MARCH_STEP
+    points = probe[:, None, :] + ahead[:, None, :] * reach[None, :, None]  # [probe, step, xyz]
+    u, off = Polyline(line.points, closed=line.closed).nearest_many(points[..., :2].reshape(-1, 2))
+    sample = np.rint(u * (n if line.closed else n - 1)).astype(int) % n
+    off, sample = off.reshape(points.shape[:2]), sample.reshape(points.shape[:2])
+    z = points[..., 2]
+    inside = off < r
+    surface = line.rim + RIM_PROBE - (r - np.sqrt(np.maximum(r * r - off * off, 0.0)))
+    hit = inside & seated[sample] & (z <= surface)
+    blocked = ((z < line.rim) & ~inside) | (z < line.rim - 2 * r)
+    first_hit = np.where(hit.any(axis=1), hit.argmax(axis=1), len(reach))
+    first_block = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(reach))
+    return np.asarray(first_hit < first_block)
 
 
 def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
