@@ -16,6 +16,9 @@ centreline:
   seated rope's top is 0.3 mm above the rim and stays below that probe).
   Rays through such a point go on down to the table behind it; where they would meet gasket
   the overhead image saw lying there, the point is ambiguous and left out of the estimate.
+  Where the channel runs away from the camera, a rope seated further along images above a
+  near probe; such a probe does not count, and a sample whose rim probe is so hidden is
+  ambiguous too.
 
 `iou` is the authors' own number: gasket mask vs aligned groove mask, intersection over union.
 """
@@ -30,12 +33,13 @@ from pydantic import BaseModel, ConfigDict
 
 from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.evaluation.truth import Share, bin_label
-from bt_gasket.geometry.camera import Frame
+from bt_gasket.geometry.camera import CameraModel, Frame
 from bt_gasket.geometry.channels import channel_def
-from bt_gasket.geometry.paths import resample
+from bt_gasket.geometry.paths import Polyline, resample
 
 __all__ = [
     "ChannelLine",
+    "channel_length",
     "channel_line",
     "covered_samples",
     "front_masks",
@@ -52,6 +56,8 @@ RAISED_VOTES = 2  # of RAISED_HEIGHTS that must be gasket-coloured
 RIM_PROBE = 0.001  # m above the rim probed in the unblurred front mask (truth's tolerance)
 MIN_SECTION = 0.02  # m: a proud run shorter than this (about 5 samples) is pixel noise
 ROPE_TOP = 0.0127  # a gasket lying on the table is this tall
+MARCH_STEP = 0.002  # m in plan between the points a probe's ray is tested at
+MARCH_REACH = 0.3  # m in plan past the probe: the ray is below the groove's floor by then
 NEAR_SKIP = 0.03  # m behind a probe where the ray still passes above a seated neighbour
 
 
@@ -165,15 +171,22 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
                    front_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(raised, ambiguous) per sample, from the front image and the overhead gasket mask.
 
-    `front_raw`, the unblurred front mask, adds the probe at rim + RIM_PROBE.
+    `front_raw`, the unblurred front mask, adds the probe at rim + RIM_PROBE. A probe's pixel
+    counts only where no seated rope further along the groove could show in it: where the
+    channel runs away from the camera, its far part is foreshortened into a few pixel rows
+    and a seated rope's top there (rim + 0.3 mm) images above a near probe at rim + 1 mm.
+    A sample whose rim probe is hidden so is ambiguous: the camera cannot tell 1 mm there.
     """
     cam = front.camera
     n = len(line.points)
+    seated = covered_samples(overhead_gasket, overhead, line)
     votes = np.zeros(n, int)
     for dz in RAISED_HEIGHTS:
-        probe = np.column_stack([line.points, np.full(n, line.rim + dz)])
-        votes += _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
+        at = np.column_stack([line.points, np.full(n, line.rim + dz)])
+        white = _lookup(front_gasket.astype(np.float32), cam.world_to_pixel(at)) > 0.5
+        votes += white & ~_seated_behind(at, line, cam, seated)
     raised = votes >= RAISED_VOTES
+    hidden = np.zeros(n, bool)
     if front_raw is not None:
         # half a pixel higher still: a rendered or real edge bleeds about that far, and near
         # the camera a seated rope's top (rim + 0.3 mm) then reads at up to rim + 1 mm
@@ -182,9 +195,38 @@ def raised_samples(front_gasket: np.ndarray, front: Frame, line: ChannelLine,
         up = at + np.array([0.0, 0.0, 0.001])
         per_m = np.abs(cam.world_to_pixel(up)[:, 1] - px[:, 1]) / 0.001
         probe = at + np.column_stack([np.zeros((n, 2)), 0.5 / np.maximum(per_m, 1.0)])
-        raised |= _lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5
+        hidden = _seated_behind(probe, line, cam, seated)
+        raised |= (_lookup(front_raw.astype(np.float32), cam.world_to_pixel(probe)) > 0.5) & ~hidden
     ambiguous = _background_gasket(line, cam.cam_to_world[:3, 3], overhead_gasket, overhead)
-    return raised, ambiguous
+    return raised, ambiguous | (hidden & ~raised)
+
+
+def _seated_behind(probe: np.ndarray, line: ChannelLine, cam: CameraModel,
+                   seated: np.ndarray) -> np.ndarray:
+    """Per probe (N,3): does the camera's ray through it, followed on past it, meet a rope
+    seated in the groove before it meets a wall, the groove's floor or the table?
+
+    The seated rope's top is taken at rim + RIM_PROBE (the most a rope counted inserted
+    stands), its section a circle as wide as the groove. Below the rim the ray sees into the
+    groove only while it stays between the walls: looking along a groove (a channel running
+    away from the camera) it can meet the rope metres on; across one, the far wall stops it.
+    """
+    n, r = len(probe), line.groove_width / 2
+    ray = probe - cam.cam_to_world[:3, 3]
+    ahead = ray / np.maximum(np.linalg.norm(ray[:, :2], axis=1), 1e-9)[:, None]  # per m in plan
+    reach = np.arange(1, int(MARCH_REACH / MARCH_STEP) + 1) * MARCH_STEP
+    points = probe[:, None, :] + ahead[:, None, :] * reach[None, :, None]  # [probe, step, xyz]
+    u, off = Polyline(line.points, closed=line.closed).nearest_many(points[..., :2].reshape(-1, 2))
+    sample = np.rint(u * (n if line.closed else n - 1)).astype(int) % n
+    off, sample = off.reshape(points.shape[:2]), sample.reshape(points.shape[:2])
+    z = points[..., 2]
+    inside = off < r
+    surface = line.rim + RIM_PROBE - (r - np.sqrt(np.maximum(r * r - off * off, 0.0)))
+    hit = inside & seated[sample] & (z <= surface)
+    blocked = ((z < line.rim) & ~inside) | (z < line.rim - 2 * r)
+    first_hit = np.where(hit.any(axis=1), hit.argmax(axis=1), len(reach))
+    first_block = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(reach))
+    return np.asarray(first_hit < first_block)
 
 
 def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
@@ -194,6 +236,9 @@ def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
 
     What the final check and its re-press use: only the images and the perceived channel.
     Samples the front camera cannot judge (gasket lying behind them) count as not proud.
+    Each proud sample stands for half a sample spacing either side, so (to_s - from_s) times
+    the channel's length is the stretch's length, the one measure tested against
+    `min_length` and reported.
     """
     from bt_gasket.perception.segmentation import check_image, segment, smooth
 
@@ -205,16 +250,21 @@ def raised_sections(overhead: Frame, front: Frame, estimate: ChannelEstimate,
     proud = covered & raised & ~ambiguous
     n = len(proud)
     step = 1.0 / (n if line.closed else n - 1)
-    pts = np.vstack([line.points, line.points[:1]]) if line.closed else line.points
-    spacing = step * float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    length = channel_length(line)
     runs: list[list[int]] = []
     for i in np.flatnonzero(proud):
-        if runs and (i - runs[-1][1]) * spacing < min_length:  # a gap of a pixel or two
+        if runs and (i - runs[-1][1]) * step * length < min_length:  # a gap of a pixel or two
             runs[-1][1] = int(i)
         else:
             runs.append([int(i), int(i)])
-    sections = [(a * step, b * step) for a, b in runs if (b - a + 1) * spacing >= min_length]
-    return sections
+    ends = [(max((a - 0.5) * step, 0.0), min((b + 0.5) * step, 1.0)) for a, b in runs]
+    return [(a, b) for a, b in ends if (b - a) * length >= min_length]
+
+
+def channel_length(line: ChannelLine) -> float:
+    """The centreline's length, m (round the loop when closed)."""
+    pts = np.vstack([line.points, line.points[:1]]) if line.closed else line.points
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
 
 
 def _background_gasket(line: ChannelLine, eye: np.ndarray, overhead_gasket: np.ndarray,
