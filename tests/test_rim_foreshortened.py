@@ -11,6 +11,7 @@ the length it tested.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import cv2
@@ -20,13 +21,18 @@ import pytest
 from bt_gasket.blackboard import ChannelEstimate
 from bt_gasket.evaluation.vision import (
     MIN_SECTION,
+    SAMPLES,
+    ChannelLine,
     channel_length,
     channel_line,
+    raised_samples,
     raised_sections,
     score_frames,
 )
+from bt_gasket.geometry import Pose2D, channel_def
 from bt_gasket.geometry.camera import Frame
 from bt_gasket.perception.calibration import load_camera
+from bt_gasket.perception.synthetic import overhead_camera
 
 FIXTURE = Path(__file__).parent / "fixtures" / "rim"
 STEM = "curved_bp419"
@@ -92,3 +98,44 @@ def test_a_proud_stretch_just_over_the_minimum_is_reported_at_least_that_long(ca
     assert len(sections) == 1
     a, b = sections[0]
     assert (b - a) * length >= MIN_SECTION
+
+
+def probes_hidden(kind: str, pose: Pose2D) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample of a seated channel: is its probe hidden (ambiguous) in the fixture's front
+    camera, with every front pixel gasket-white and the overhead seeing gasket along the
+    groove only? Also the samples' unit tangents."""
+    ch = channel_def(kind)
+    line = ChannelLine(ch.sample(SAMPLES, pose), ch.height, ch.inner_width, ch.closed)
+    overhead_cam = overhead_camera()
+    px = overhead_cam.world_to_pixel(np.column_stack([line.points,
+                                                      np.full(len(line.points), ch.height)]))
+    canvas = np.zeros((overhead_cam.height, overhead_cam.width), np.uint8)
+    width = max(1, round(ch.inner_width / overhead_cam.metres_per_pixel))
+    cv2.polylines(canvas, [np.round(px).astype(np.int32)], ch.closed, 1, thickness=width)
+    overhead = canvas.astype(bool)
+    front = Frame(np.zeros((480, 640, 3), np.uint8),
+                  load_camera(FIXTURE / f"{STEM}_front.camera.yaml"), name="front")
+    white = np.ones((480, 640), bool)
+    raised, ambiguous = raised_samples(white, front, line, overhead,
+                                       Frame(np.zeros((*overhead.shape, 3), np.uint8),
+                                             overhead_cam), white)
+    assert raised[~ambiguous].all()  # white everywhere: what can be judged reads proud
+    tangent = np.gradient(line.points, axis=0)
+    return ambiguous, tangent / np.linalg.norm(tangent, axis=1, keepdims=True)
+
+
+def test_looking_along_a_groove_hides_its_rim_probes_but_across_one_nothing_is_hidden() -> None:
+    along, _ = probes_hidden("straight", Pose2D(0.0, 0.0, math.pi / 2))
+    across, _ = probes_hidden("straight", Pose2D(0.0, 0.0, 0.0))
+    assert along.mean() > 0.5 and not across.any()
+
+
+@pytest.mark.xfail(strict=True, reason="known: _background_gasket follows the ray through the "
+                   "island, so the far side's rope makes the near side's rim unjudgeable "
+                   "(issue 13)")
+def test_a_closed_channel_side_across_the_view_is_judged() -> None:
+    # the camera looks along -y: the trapezoid's legs run within 16 degrees of its line of
+    # sight and may hide their probes; its two sides across the view must stay judged
+    hidden, tangent = probes_hidden("trapezoid", Pose2D(0.0, 0.0, 0.0))
+    across_view = np.abs(tangent[:, 1]) < 0.5
+    assert across_view.sum() > 40 and not hidden[across_view].any()
