@@ -26,7 +26,7 @@ import numpy as np
 from pydantic import Field
 
 from bt_gasket import blackboard as bb
-from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
+from bt_gasket.backends.base import Motion, Pose
 from bt_gasket.geometry.camera import CameraModel
 from bt_gasket.geometry.camera_view import (
     VIEW_MARGIN_PX,
@@ -160,20 +160,5 @@ class BringIntoView(pick_place.PickPlace):
                                  note=f"into view by {moved * 1000:.0f} mm, {t.note}")
 
     def motions(self) -> Iterator[Motion]:
-        p = self.params
-        t = self.target = self.compute_target()
-        lift = t.pick.z + p.approach
-        self._stage = "approach"
-        yield self.open_jaws()
-        yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed, joint_ok=True)
-        yield MoveTo(t.pick, p.slow_speed)
-        self._stage = "grasp"
-        yield Grasp()
-        self._stage = "carry"  # low, so the hidden stretch slides after it on the table
-        yield MoveTo(t.pick.moved(dz=0.01), p.slow_speed)
-        yield MoveTo(t.place.moved(dz=0.01), p.slow_speed)
-        yield MoveTo(t.place, p.slow_speed)
-        self._stage = "release"
-        yield Release()
-        yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
-        self._stage = "done"
+        self.target = self.compute_target()
+        yield from self.lay_low(self.target, joint_ok=True)

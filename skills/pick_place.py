@@ -286,6 +286,26 @@ class PickPlace(MotionSkill):
         yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
         self._stage = "done"
 
+    def lay_low(self, t: Target, joint_ok: bool = False) -> Iterator[Motion]:
+        """Pick at t.pick and lay down at t.place carried 1 cm over the table: a re-lay moves
+        rope that is already out, and the rest of it slides after the jaws on the table."""
+        p = self.params
+        self._stage = "approach"
+        yield self.open_jaws()
+        yield MoveTo(Pose(t.pick.x, t.pick.y, t.pick.z + p.approach, t.pick.yaw), p.speed,
+                     joint_ok=joint_ok)
+        yield MoveTo(t.pick, p.slow_speed)
+        self._stage = "grasp"
+        yield Grasp()
+        self._stage = "carry"
+        yield MoveTo(t.pick.moved(dz=0.01), p.slow_speed)
+        yield MoveTo(t.place.moved(dz=0.01), p.slow_speed)
+        yield MoveTo(t.place, p.slow_speed)
+        self._stage = "release"
+        yield Release()
+        yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
+        self._stage = "done"
+
     def open_jaws(self) -> Release:
         """Open to the pick opening: the backend's own unless jaw_opening was set."""
         p = self.params

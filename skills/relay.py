@@ -17,7 +17,7 @@ from typing import ClassVar
 from pydantic import Field
 
 from bt_gasket import blackboard as bb
-from bt_gasket.backends.base import Grasp, Motion, MoveTo, Pose, Release
+from bt_gasket.backends.base import Motion, Pose
 from bt_gasket.geometry.channels import channel_def
 from bt_gasket.planning.channel_path import ChannelPath, gasket_flipped, gasket_path
 from bt_gasket.planning.grasp import PlaceOutOfBox, away_from_wall
@@ -63,20 +63,5 @@ class Relay(pick_place.PickPlace):
                                  channel_u=t.channel_u, note=f"re-lay {t.note}")
 
     def motions(self) -> Iterator[Motion]:
-        p = self.params
-        t = self.target = self.compute_target()
-        lift = t.pick.z + p.approach
-        self._stage = "approach"
-        yield self.open_jaws()
-        yield MoveTo(Pose(t.pick.x, t.pick.y, lift, t.pick.yaw), p.speed)
-        yield MoveTo(t.pick, p.slow_speed)
-        self._stage = "grasp"
-        yield Grasp()
-        self._stage = "carry"
-        yield MoveTo(t.pick.moved(dz=0.01), p.slow_speed)
-        yield MoveTo(t.place.moved(dz=0.01), p.slow_speed)
-        yield MoveTo(t.place, p.slow_speed)
-        self._stage = "release"
-        yield Release()
-        yield MoveTo(t.place.moved(dz=p.approach), p.slow_speed)
-        self._stage = "done"
+        self.target = self.compute_target()
+        yield from self.lay_low(self.target)
