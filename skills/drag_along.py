@@ -21,15 +21,16 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.base import MoveTo, Pose
 from bt_gasket.planning import speeds
 from bt_gasket.planning.grasp import PickOutOfBox
 from bt_gasket.skill import Motions
 
 from . import pick_place
+from .roll_off_wall import FeelParams, feel_rope
 
 
-class DragAlongParams(pick_place.PickPlaceParams):
+class DragAlongParams(FeelParams):
     end: Literal["nearer", "start", "end"] = Field("nearer", description="which end of the "
                                                     "gasket is pulled: the one nearer the "
                                                     "wanted point, its start (s=0) or its end")
@@ -39,8 +40,6 @@ class DragAlongParams(pick_place.PickPlaceParams):
                             "the channel (past its end, straight on; cut short at the "
                             "workspace box's edge). On the twin's curved channel 80 mm left "
                             "the middle 2 mm off the wall, 150 mm 9-11 mm (a pad's room)")
-    down_force: float = Field(10.0, gt=0, le=30.0, description="N: the press that feels the "
-                              "rope's top; the slide holds the height where it was felt")
     squeeze: float = Field(0.002, ge=0, le=0.004, description="m: the slide runs this far "
                            "below the felt height, to hold the rope as it is pulled")
     drag_speed: float = Field(0.01, gt=0, le=0.1, description="m/s of the slide")
@@ -53,13 +52,6 @@ class DragAlongParams(pick_place.PickPlaceParams):
                              "mouth). 0: the full distance")
     step: float = Field(0.005, gt=0, le=0.02, description="m between waypoints along the "
                         "channel (the slide follows its curve)")
-    pad_clearance: float = Field(0.0015, ge=0, le=0.01, description="m: the closed pads' "
-                                 "wall-side edge stays this far off the channel body's side")
-    height: float = Field(0.03, gt=0, description="m above the rope's top to approach from")
-    feel_from: float = Field(0.008, gt=0, le=0.03, description="m above the top of a rope "
-                             "lying on the table where the descent slows to feel for it")
-    feel_depth: float = Field(0.006, gt=0, le=0.013, description="m below that top the feel "
-                              "may go before it counts as no rope there")
 
 
 class DragAlong(pick_place.PickPlace):
@@ -126,15 +118,8 @@ class DragAlong(pick_place.PickPlace):
         p = self.params
         path = self.path()
         x0, y0, yaw0 = path[0]
-        top = 2 * self.rope_radius  # of a rope lying on the table; the feel finds the real one
-        above = Pose(x0, y0, top + p.height, yaw0)
-        self._stage = "feel"
-        yield Release(width=0.0)
-        yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
-        yield MoveTo(above.moved(dz=p.feel_from - p.height), speeds.NEAR)
-        info = yield PressUntil(force_n=p.down_force, max_travel=p.feel_from + p.feel_depth,
-                                speed=speeds.PRESS_CONTACT)
-        z = float(info.get("contact_z", top)) - p.squeeze
+        top = yield from feel_rope(self, x0, y0, yaw0)
+        z = top - p.squeeze
         self._stage = "drag"
         for x, y, yaw in path[1:]:
             yield MoveTo(Pose(x, y, z, yaw), p.drag_speed)

@@ -18,12 +18,13 @@ to a fixed height then squeezes it or meets nothing.
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from collections.abc import Generator
+from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import Field
 
-from bt_gasket.backends.base import MoveTo, Pose, PressUntil, Release
+from bt_gasket.backends.base import Motion, MoveTo, Pose, PressUntil, Release
 from bt_gasket.planning import speeds
 from bt_gasket.planning.grasp import away_from_wall
 from bt_gasket.skill import Motions
@@ -33,17 +34,12 @@ from . import pick_place
 DWELL_SPEED = 0.002  # m/s: the drag's last millimetres
 
 
-class RollOffWallParams(pick_place.PickPlaceParams):
-    distance: float = Field(0.04, gt=0, le=0.08, description="m the jaws drag away from the "
-                            "wall (the rope rolls under them and moves a fraction of it: on "
-                            "the twin's straight wall scene 9 mm of 40)")
+class FeelParams(pick_place.PickPlaceParams):
+    """What a closed-jaw move on the rope shares: it feels for the rope's top before it
+    moves, and keeps the pads off the channel body's side."""
+
     down_force: float = Field(10.0, gt=0, le=30.0, description="N: the press that feels "
-                              "the rope's top; the drag holds the height where it was felt")
-    squeeze: float = Field(0.001, ge=0, le=0.004, description="m: the drag runs this far "
-                           "below the felt height, to hold the rope (2 mm slips over it)")
-    drag_speed: float = Field(0.004, gt=0, le=0.1, description="m/s of the drag: slow, so "
-                              "the rope rolls no faster than 2 mm/s as the jaws leave it (the "
-                              "twin's rope rolls on without resistance; a real one stops)")
+                              "the rope's top; the move holds the height where it was felt")
     pad_clearance: float = Field(0.0015, ge=0, le=0.01, description="m: the closed pads' "
                                  "wall-side edge stays this far off the channel body's side")
     height: float = Field(0.03, gt=0, description="m above the rope's top to approach from")
@@ -51,9 +47,37 @@ class RollOffWallParams(pick_place.PickPlaceParams):
                              "lying on the table where the descent slows to feel for it")
     feel_depth: float = Field(0.006, gt=0, le=0.013, description="m below that top the "
                               "feel may go before it counts as no rope there")
+
+
+class RollOffWallParams(FeelParams):
+    distance: float = Field(0.04, gt=0, le=0.08, description="m the jaws drag away from the "
+                            "wall (the rope rolls under them and moves a fraction of it: on "
+                            "the twin's straight wall scene 9 mm of 40)")
+    squeeze: float = Field(0.001, ge=0, le=0.004, description="m: the drag runs this far "
+                           "below the felt height, to hold the rope (2 mm slips over it)")
+    drag_speed: float = Field(0.004, gt=0, le=0.1, description="m/s of the drag: slow, so "
+                              "the rope rolls no faster than 2 mm/s as the jaws leave it (the "
+                              "twin's rope rolls on without resistance; a real one stops)")
     dwell: float = Field(0.004, ge=0, le=0.02, description="m of the drag's end covered at a "
                          "crawl (2 mm/s) before the jaws lift (on the twin's wall scenes the "
                          "rope has left the tips by then; 0: none)")
+
+
+def feel_rope(skill: pick_place.PickPlace, x: float, y: float, yaw: float
+              ) -> Generator[Motion, dict[str, Any], float]:
+    """Close the jaws, travel above (x, y) and press down until the rope's top is felt: the
+    z of that top (a rope lying on the table's when nothing was met)."""
+    p = skill.params
+    assert isinstance(p, FeelParams)
+    top = 2 * skill.rope_radius  # of a rope lying on the table; the feel finds the real one
+    above = Pose(x, y, top + p.height, yaw)
+    skill._stage = "feel"
+    yield Release(width=0.0)
+    yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
+    yield MoveTo(above.moved(dz=p.feel_from - p.height), speeds.NEAR)
+    info = yield PressUntil(force_n=p.down_force, max_travel=p.feel_from + p.feel_depth,
+                            speed=speeds.PRESS_CONTACT)
+    return float(info.get("contact_z", top))
 
 
 class RollOffWall(pick_place.PickPlace):
@@ -85,15 +109,8 @@ class RollOffWall(pick_place.PickPlace):
     def motions(self) -> Motions:
         p = self.params
         start, end, yaw = self.drag()
-        top = 2 * self.rope_radius  # of a rope lying on the table; the feel finds the real one
-        above = Pose(float(start[0]), float(start[1]), top + p.height, yaw)
-        self._stage = "feel"
-        yield Release(width=0.0)
-        yield MoveTo(above, speeds.TRAVEL, joint_ok=True)  # the travel there: nothing carried
-        yield MoveTo(above.moved(dz=p.feel_from - p.height), speeds.NEAR)
-        info = yield PressUntil(force_n=p.down_force, max_travel=p.feel_from + p.feel_depth,
-                                speed=speeds.PRESS_CONTACT)
-        z = float(info.get("contact_z", top)) - p.squeeze
+        top = yield from feel_rope(self, float(start[0]), float(start[1]), yaw)
+        z = top - p.squeeze
         self._stage = "drag"
         stop = end - p.dwell * (end - start) / max(float(np.linalg.norm(end - start)), 1e-9)
         yield MoveTo(Pose(float(stop[0]), float(stop[1]), z, yaw), p.drag_speed)
