@@ -37,7 +37,6 @@ from bt_gasket.geometry.camera_view import (
 )
 from bt_gasket.geometry.paths import Polyline
 from bt_gasket.geometry.workspace import REACHABLE
-from bt_gasket.perception.gasket import gasket_for
 from bt_gasket.planning.channel_path import ChannelPath, gasket_flipped, gasket_path
 from bt_gasket.planning.grasp import PlaceOutOfBox
 
@@ -58,10 +57,8 @@ class BringIntoViewParams(pick_place.PickPlaceParams):
                            "is where the rope leaves the view")
     margin_px: float = Field(VIEW_MARGIN_PX, ge=0, description="px the lay-down stays inside "
                              "the image")
-    gasket_length: float | None = Field(None, gt=0, description="m: the whole gasket, for "
-                                        "the length hidden out of view (unset: the "
-                                        "perceived channel's gasket cut, else the paper's "
-                                        "26.5 in)")
+    gasket_length: float = Field(0.673, gt=0, description="m: the whole gasket (the paper's "
+                                 "26.5 in), for the length hidden out of view")
 
 
 class BringIntoView(pick_place.PickPlace):
@@ -143,9 +140,7 @@ class BringIntoView(pick_place.PickPlace):
         direction = direction / max(float(np.linalg.norm(direction)), 1e-9)
         if float(direction @ n_in) < 0.5:  # across points back out: straight in instead
             direction = n_in
-        whole = (p.gasket_length if p.gasket_length is not None
-                 else gasket_for(self.perceived(bb.CHANNEL)).length)
-        hidden = max(whole - gasket_est.length, 0.0)
+        hidden = max(p.gasket_length - gasket_est.length, 0.0)
         distance = min(hidden + p.extra, p.max_distance)
         down = pulled_into_view(camera, pick, pick + distance * direction, p.margin_px, z)
         box = self.workspace()
