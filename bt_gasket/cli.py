@@ -31,6 +31,7 @@ COMMANDS = (
     "calibrate-colours",
     "trials",
     "table",
+    "steps",
     "bench",
     "trees",
     "channels",

@@ -148,8 +148,11 @@ def _record_failure(skill: str, reason: str, now: float, code: bb.FailureCode) -
 
 
 def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit: float = 600.0,
-             view: events.Observer | None = None, log_path: str | Path | None = None) -> RunResult:
+             view: events.Observer | None = None, log_path: str | Path | None = None,
+             observers: Sequence[events.Observer] = ()) -> RunResult:
     """Tick root against backend until it finishes, the time limit, or Ctrl-C.
+
+    `observers` (beyond the view and the log) see every tick too, e.g. the trials' truth trace.
 
     Starts from a clean blackboard, calls `setup(backend=backend)` on every node, and after
     every tick calls `backend.advance(period)`. Never raises for a failing tree: an exception
@@ -161,13 +164,14 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
     board.storage.clear()
     board.activity_stream = None
     # the counters first: they fill the result's counters before the others see it
-    observers: list[events.Observer] = events.default_counters()
+    watchers: list[events.Observer] = events.default_counters()
     if view is not None:
-        observers.append(view)
+        watchers.append(view)
+    watchers.extend(observers)
     if log_path is not None:
         from bt_gasket.ticklog import JsonlLog
 
-        observers.append(JsonlLog(log_path))
+        watchers.append(JsonlLog(log_path))
         board.enable_activity_stream(maximum_size=1_000_000)
 
     nodes = [node for _, node in events.walk(root)]
@@ -178,7 +182,7 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
             node.used = 0
     tracker = _Tracker(nodes)
     tracker.watch()
-    for observer in observers:
+    for observer in watchers:
         observer.start(root, nodes)
 
     clock = backend.clock
@@ -196,11 +200,11 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
         changes, finished = tracker.take()
         frame = events.TickFrame(ticks, elapsed(), time.perf_counter() - start_wall, changes,
                           _take_writes(), halted, finished)
-        for observer in list(observers):
+        for observer in list(watchers):
             try:
                 observer.tick(frame)
             except Exception as exc:  # a broken view or a full disk must not stop the robot
-                observers.remove(observer)
+                watchers.remove(observer)
                 observer_errors.append(f"{type(observer).__name__} stopped: "
                                        f"{type(exc).__name__}: {exc}")
 
@@ -252,7 +256,7 @@ def run_tree(root: Behaviour, backend: Any, *, period: float = 0.02, time_limit:
     reason = "; ".join(r for r in (reason, *observer_errors) if r)
     result = RunResult(status, reason, ticks, elapsed(), time.perf_counter() - start_wall,
                        _summary(backend))
-    for observer in observers:
+    for observer in watchers:
         try:
             observer.end(result)
         except Exception as exc:

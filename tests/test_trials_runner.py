@@ -7,6 +7,7 @@ trial is a real twin scene, a real tick loop and real images in well under a sec
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -287,6 +288,17 @@ def test_a_strategy_tree_trial_records_plan_progress_vision_scores_and_its_tick_
     assert rec["vision"]["error"] is None and rec["vision"]["alignment"] is not None
     assert "vision_error_before" not in rec
     assert main(["replay", str(out / rec["tick_log"]), "--no-live", "--speed", "0"]) == 0
+    # the twin's truth after every skill that moved the rope: how the trial got where it did
+    steps = rec["truth_steps"]
+    assert steps[0]["skill"] == "start" and steps[0]["insertion"] == 0.0
+    assert [e["skill"] for e in steps[1:3]] == ["pick_place", "press"]  # the midpoint's
+    assert all(e["moved_mm"] >= 1.0 for e in steps[1:])  # only where the rope moved
+    assert all(a["tick"] <= b["tick"] for a, b in itertools.pairwise(steps))
+    assert steps[-1]["t"] <= rec["backend_time"]
+    for e in steps:  # eight equal pieces of the same samples: their mean is the share
+        assert abs(sum(e["eighths"]) / 8 - e["insertion"]) < 0.002
+        assert e["insertion"] <= e["alignment"]
+    assert max(e["insertion"] for e in steps) > 0.0  # a press in 25 s seats something
 
 
 def test_a_results_folder_in_use_by_another_batch_is_refused(tmp_path: Path, capsys) -> None:

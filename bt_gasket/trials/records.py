@@ -21,7 +21,7 @@ import sys
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import (
     AfterValidator,
@@ -97,6 +97,8 @@ class TrialRecord(BaseModel):
     counters: dict[str, int] = Field(default_factory=dict)
     images: dict[str, str] = Field(default_factory=dict)  # camera -> path relative to results
     tick_log: str | None = None  # with --tick-logs: the run's JSONL log, for `bt-gasket replay`
+    # the twin's truth after every skill that moved the rope (trials/truth_steps.py)
+    truth_steps: list[dict[str, Any]] | None = None
     summary: dict[str, object] = Field(default_factory=dict)
     finished_at: str = ""
     host: str = ""

@@ -20,6 +20,7 @@ from bt_gasket.evaluation.truth import bin_label, judge
 from bt_gasket.evaluation.vision import VisionScore
 from bt_gasket.trials.records import json_safe
 from bt_gasket.trials.tasks import TrialTask
+from bt_gasket.trials.truth_steps import TruthSteps
 
 CAMERAS = ("overhead", "front")
 
@@ -113,8 +114,11 @@ def _run_tree_into(record: dict[str, Any], task: TrialTask, backend: Any,
     from bt_gasket.tree import load_tree
 
     root = load_tree(task.run_path or task.tree_path)
+    trace = TruthSteps(backend) if callable(getattr(backend, "truth", None)) else None
     result = run_tree(root, backend, period=task.period, time_limit=task.time_limit,
-                      log_path=log_path)
+                      log_path=log_path, observers=[trace] if trace is not None else [])
+    if trace is not None:
+        record["truth_steps"] = trace.entries
     counters = {str(k): int(v) for k, v in dict(result.counters or {}).items()}
     record.update(
         status=str(result.status), reason=result.reason or None, ticks=int(result.ticks),
