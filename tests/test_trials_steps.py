@@ -51,3 +51,22 @@ def test_one_trials_whole_trace_and_bad_keys(tmp_path: Path, capsys) -> None:
     empty.mkdir()
     (empty / "trials.jsonl").write_text("")
     assert main(["steps", str(empty)]) == 2
+
+
+def test_a_closed_channels_sides_are_scored_each_in_perimeter_order() -> None:
+    import numpy as np
+
+    from bt_gasket.geometry.channels import Pose2D, trapezoid
+    from bt_gasket.geometry.paths import resample
+    from bt_gasket.trials.truth_steps import side_coverage
+
+    channel, pose = trapezoid(), Pose2D(0.5, 0.1, 0.3)
+    v = channel.vertices
+    long_side = pose.apply(resample(np.vstack([v[0], v[1]]), 200))
+    sides = side_coverage(long_side, channel, pose)
+    assert list(sides) == ["long", "medium", "short", "medium 2"]
+    assert sides["long"] == 1.0 and sides["short"] == 0.0
+    assert sides["medium"] < 0.2 and sides["medium 2"] < 0.2  # only a groove width past a corner
+    whole = pose.apply(resample(channel.polyline(), 400))
+    assert set(side_coverage(whole, channel, pose).values()) == {1.0}
+    assert side_coverage(whole, channel, Pose2D(0.9, 0.1, 0.3))["long"] < 0.2  # elsewhere

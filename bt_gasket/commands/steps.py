@@ -32,8 +32,10 @@ def main(args: argparse.Namespace) -> int:
                               f"{' '.join(args.results)}")
         for e in records[-1].truth_steps or []:
             eighths = " ".join(f"{p:.2f}" for p in e["eighths"])
+            sides = "".join(f"  {name} {share:.2f}" for name, share in e.get("sides", {}).items())
             print(printable(f"{e['t']:7.1f} s  {e['skill']:<16} {e['status'] or '':<8} "
-                            f"A {e['alignment']:.2f}  I {e['insertion']:.2f}  [{eighths}]"))
+                            f"A {e['alignment']:.2f}  I {e['insertion']:.2f}  [{eighths}]"
+                            f"{sides}"))
         return 0
     if not records:
         raise ConfigError(f"no trial records with truth steps in {' '.join(args.results)} "

@@ -4,8 +4,10 @@ The paper explains its failures step by step (a first press that did not seat, a
 caught a raised stretch and dragged it out, a corner that unseated the long side). A final
 insertion share cannot show that; this trace can. After each skill ends, the rope is compared
 with the last recorded state, and where it moved the outcome is scored again from ground truth,
-with the inserted share of each eighth of the rope (rope order, from its first vertex). Reading
-the state changes nothing, so a trial with the trace runs tick for tick as one without it.
+with the inserted share of each eighth of the rope (rope order, from its first vertex) and, on
+a closed channel, the share of each side's length that holds inserted gasket (the paper's
+trapezoid story is of sides: the long one in, then unseated going round a corner). Reading the
+state changes nothing, so a trial with the trace runs tick for tick as one without it.
 """
 
 from __future__ import annotations
@@ -18,12 +20,39 @@ from py_trees.behaviour import Behaviour
 
 from bt_gasket.evaluation.truth import SAMPLES, aligned_mask, inserted_mask
 from bt_gasket.events import RunResult, TickFrame, kind_of
+from bt_gasket.geometry.channels import ChannelDef, Pose2D
 from bt_gasket.geometry.paths import resample
 
-__all__ = ["MOVED", "PIECES", "TruthSteps"]
+__all__ = ["MOVED", "PIECES", "TruthSteps", "side_coverage"]
 
 MOVED = 0.001  # m a rope vertex must have moved since the last entry for a new one
 PIECES = 8  # the rope's eighths, the paper's finest plan points on open channels
+SIDE_STEP = 0.002  # m between the samples of a side's centreline
+
+
+def side_coverage(held_xy: np.ndarray, channel: ChannelDef, pose: Pose2D) -> dict[str, float]:
+    """{side name: share of its centreline within one groove width of inserted gasket} for a
+    closed channel, sides in perimeter order from corner 0 (a repeated name gets " 2")."""
+    if not channel.closed or not channel.corners:
+        return {}
+    v = np.asarray(channel.vertices, dtype=float)
+    ends = [*channel.corners[1:], len(v)]
+    out: dict[str, float] = {}
+    for k, (a, b) in enumerate(zip(channel.corners, ends, strict=True)):
+        line = np.vstack([v[a:b + 1], v[:1]]) if b == len(v) else v[a:b + 1]
+        pts = resample(line, max(int(np.sum(np.linalg.norm(np.diff(line, axis=0), axis=1))
+                                     / SIDE_STEP), 2))
+        world = pose.apply(pts)
+        if len(held_xy):
+            d = np.linalg.norm(world[:, None, :] - held_xy[None, :, :], axis=2).min(axis=1)
+            share = float(np.mean(d <= channel.inner_width))
+        else:
+            share = 0.0
+        name = channel.side_names[k] if k < len(channel.side_names) else f"side {k + 1}"
+        while name in out:
+            name = f"{name} 2"
+        out[name] = round(share, 3)
+    return out
 
 
 class TruthSteps:
@@ -72,3 +101,6 @@ class TruthSteps:
             "eighths": [round(float(p.mean()), 3) for p in np.array_split(inserted, PIECES)],
             "moved_mm": round(moved * 1000, 1),
         })
+        sides = side_coverage(pts[inserted][:, :2], truth.channel, truth.pose)
+        if sides:
+            self.entries[-1]["sides"] = sides
