@@ -50,6 +50,11 @@ JAW_SHORT = 0.002  # m: a Release that ends further than this from its width was
 # m/s per N of force error, z += gain * (F - F_target) * dt: slow enough to stay stable
 # when the pads ride a rigid rim (5e-3 chattered into the protective stop there).
 SLIDE_GAIN = 5e-4
+# m/s: the fastest the slide's z may move either way, as the real slide's UR force mode lets
+# its compliant axis move (the UR5 backend's limits.z_speed_limit, ur_rtde forceMode limits).
+# The gain alone asks for more only past 60 N of force error (near the 120 N stop), or when
+# the contact is lost under a large down force (80 N asks 0.04 m/s of descent).
+SLIDE_Z_SPEED = 0.03
 SLIDE_DROP = 0.012  # m the slide may sink below its first-contact height
 SLIDE_TURN_IN_PLACE = 0.2  # rad of yaw error above which a slide turns before moving on
 
@@ -313,6 +318,7 @@ class SlideControl(Controller):
         self.contact_z = 0.0
         self.start_z = float(self.pos[2])
         self.peak = 0.0
+        self.max_z_speed = 0.0
 
     def _yaw_at(self, d: float, current: float) -> float:
         i = min(max(int(np.searchsorted(self.cum, d, side="right")) - 1, 0), len(self.path) - 2)
@@ -370,8 +376,10 @@ class SlideControl(Controller):
             if abs(dyaw) < SLIDE_TURN_IN_PLACE:
                 self.along = min(self.along + self.motion.speed * dt, float(self.cum[-1]))
                 self.pos[:2] = self._point_at(self.along)
-            z = self.pos[2] + SLIDE_GAIN * (fz - target) * dt
-            self.pos[2] = _clip(z, self.contact_z - SLIDE_DROP, self.contact_z + 0.02)
+            rate = _clip(SLIDE_GAIN * (fz - target), -SLIDE_Z_SPEED, SLIDE_Z_SPEED)
+            z = _clip(self.pos[2] + rate * dt, self.contact_z - SLIDE_DROP, self.contact_z + 0.02)
+            self.max_z_speed = max(self.max_z_speed, abs(z - float(self.pos[2])) / dt)
+            self.pos[2] = z
             if self.along >= self.cum[-1] and abs(dyaw) < SLIDE_TURN_IN_PLACE:
                 self._finish(physics, "", ok=True)
                 return
@@ -382,7 +390,7 @@ class SlideControl(Controller):
         self.info.update({
             "mean_force": float(f.mean()), "force_std": float(f.std()),
             "peak_force": self.peak, "length": float(self.along),
-            "contact_z": self.contact_z,
+            "contact_z": self.contact_z, "max_z_speed": self.max_z_speed,
         })
         if ok:
             self.succeed(f"slid {self.along * 1000:.0f} mm at {f.mean():.1f} +- {f.std():.1f} N")
