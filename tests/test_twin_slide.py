@@ -1,5 +1,5 @@
 """The twin's slide against the robot's: a seated rope stays seated, and the compliant z axis
-moves no faster than the UR's force mode lets it (the UR5 backend's limits.z_speed_limit).
+moves no faster than the UR's force mode lets it (the UR5 backend's slide.z_speed_limit).
 
 Driven through the Backend protocol; the tool's height is read from tcp_pose() every poll.
 """

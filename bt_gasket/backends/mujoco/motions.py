@@ -51,7 +51,7 @@ JAW_SHORT = 0.002  # m: a Release that ends further than this from its width was
 # when the pads ride a rigid rim (5e-3 chattered into the protective stop there).
 SLIDE_GAIN = 5e-4
 # m/s: the fastest the slide's z may move either way, as the real slide's UR force mode lets
-# its compliant axis move (the UR5 backend's limits.z_speed_limit, ur_rtde forceMode limits).
+# its compliant axis move (the UR5 backend's slide.z_speed_limit, forceMode's limits).
 # The gain alone asks for more only past 60 N of force error (near the 120 N stop), or when
 # the contact is lost under a large down force (80 N asks 0.04 m/s of descent).
 SLIDE_Z_SPEED = 0.03
