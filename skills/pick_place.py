@@ -29,7 +29,7 @@ from bt_gasket.geometry.camera_view import VIEW_MARGIN_PX, pulled_into_view
 from bt_gasket.geometry.channels import ChannelDef, GasketSpec, channel_def
 from bt_gasket.geometry.paths import Polyline, covered
 from bt_gasket.geometry.workspace import WORKSPACE, Workspace
-from bt_gasket.planning import speeds
+from bt_gasket.planning import STRATEGIES, speeds
 from bt_gasket.planning.channel_path import (
     ChannelPath,
     gasket_flipped,
@@ -204,7 +204,7 @@ class PickPlace(MotionSkill):
         along = np.array([cy * t_phys[0] - sy * t_phys[1], sy * t_phys[0] + cy * t_phys[1]])
         pick_xy = rope_xy + choice.offset * np.array([-along[1], along[0]])
         pick_z, where = pick_height(channel.distance(rope_xy), spec, rim, gripper, raised)
-        yaw_pick, yaw_place = pick_place_yaws(t_gasket, channel.tangent(u))
+        yaw_pick, yaw_place = pick_place_yaws(t_gasket, self.lay_tangent(channel, u, seg))
         yaw_pick, yaw_place = yaw_pick + choice.yaw_offset, yaw_place + choice.yaw_offset
         place_xy = channel.point(u)
         return Target(
@@ -212,6 +212,21 @@ class PickPlace(MotionSkill):
             place=Pose(float(place_xy[0]), float(place_xy[1]), rim + p.place_dz, yaw_place),
             gasket_s=g_pick, channel_u=u, note=f"pick {where}{note}",
         )
+
+    def lay_tangent(self, channel: ChannelPath, u: float,
+                    seg: int | None) -> np.ndarray:
+        """The channel heading the rope is laid along at u: on a closed channel under a plan
+        that lays each side as a straight channel (the paper's strategies), the side's own
+        heading, also at its corners (the whole loop's tangent there is the corner's
+        bisector, which would turn the side's laid stretch half the corner's turn)."""
+        plan = self.read(bb.PLAN)
+        if (seg is not None and channel.closed and plan is not None
+                and plan.strategy in STRATEGIES):
+            a, b = channel.u(0.0, seg), channel.u(1.0, seg)
+            along = (u - a) % 1.0
+            if along <= (b - a) + 1e-9:  # a pick moved along may carry the place off the side
+                return channel.side_tangent(min(along / max(b - a, 1e-12), 1.0), seg)
+        return channel.tangent(u)
 
     def workspace(self) -> Workspace:
         """The box the backend checks every target against: its own `workspace` where it

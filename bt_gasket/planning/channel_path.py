@@ -70,6 +70,23 @@ class ChannelPath(Polyline):
         a, b = self._side_u[segment]
         return a + s * (b - a)
 
+    def side_tangent(self, s: float, segment: int | None, span: float = 0.015) -> np.ndarray:
+        """Unit tangent at fraction s of side `segment`, from a chord that stays on that side.
+
+        At a corner (s = 0 or 1) the whole-channel tangent is the corner's bisector, half a
+        turn off both sides; a plan that lays each side as a straight channel (the paper's)
+        lays a side's end along that side, so the stretch of it already laid is not turned.
+        """
+        if segment is None or not self.closed:
+            return self.tangent(self.u(s, segment), span)
+        a, b = self._side_u[segment]
+        du = span / max(self.length, 1e-9)
+        u = self.u(s, segment)
+        lo = min(max(u - du, a), max(b - 2 * du, a))  # a chord of 2 span kept on the side
+        hi = min(lo + 2 * du, b)
+        t = self.point(hi) - self.point(lo)
+        return t / (np.linalg.norm(t) + 1e-12)
+
     def side_path(self, from_s: float, to_s: float, segment: int | None,
                   spacing: float = 0.01) -> np.ndarray:
         """Points from from_s to to_s along segment, about spacing metres apart."""
