@@ -85,7 +85,7 @@ class ChannelPath(Polyline):
         lo = min(max(u - du, a), max(b - 2 * du, a))  # a chord of 2 span kept on the side
         hi = min(lo + 2 * du, b)
         t = self.point(hi) - self.point(lo)
-        return t / (np.linalg.norm(t) + 1e-12)
+        return np.asarray(t / (float(np.linalg.norm(t)) + 1e-12), dtype=float)
 
     def side_path(self, from_s: float, to_s: float, segment: int | None,
                   spacing: float = 0.01) -> np.ndarray:
