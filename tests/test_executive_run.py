@@ -54,6 +54,17 @@ class Broken(py_trees.behaviour.Behaviour):
         raise RuntimeError("not a skill, so nothing caught this")
 
 
+@pytest.fixture(autouse=True)
+def _ctrl_c_raises():
+    """Ctrl-C as a terminal delivers it. A process started in the background by a shell
+    (`cmd &`, nohup) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt
+    handler: the Ctrl-C tests below would see nothing and fail, as they did under a nohup'd
+    test run, though the executive is right to honour an ignored SIGINT."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 class InterruptingBackend(FakeBackend):
     """Raises SIGINT (a real Ctrl-C) in its own thread inside the nth advance.
 
