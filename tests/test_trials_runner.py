@@ -190,7 +190,8 @@ def test_ctrl_c_or_kill_stops_the_batch_keeps_finished_records_and_leaves_no_wor
     proc = subprocess.Popen(
         [sys.executable, "-m", "bt_gasket.cli", "trials", str(quick_on_zero), "--channel",
          "straight", "-n", "3", "--jobs", "2", "--time-limit", "600", "--out", str(out),
-         "--quiet"], env=env, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+         "--quiet"], env=env, cwd=tmp_path, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_sigint_as_from_a_terminal)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         if (out / "trials.jsonl").exists() and (out / "trials.jsonl").read_text().strip():
@@ -214,6 +215,13 @@ def test_ctrl_c_or_kill_stops_the_batch_keeps_finished_records_and_leaves_no_wor
     while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert [pid for pid in workers if alive(pid)] == []
+
+
+def _sigint_as_from_a_terminal() -> None:
+    """A batch started from a terminal gets Ctrl-C; one started from a shell's background job
+    (`cmd &`, nohup) inherits SIGINT ignored, and Python then installs no handler. The test
+    is of the former, whatever started pytest."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def descendants(pid: int) -> list[int]:
