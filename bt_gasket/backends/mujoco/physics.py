@@ -32,6 +32,14 @@ MAX_SPEED = 20.0  # m/s: a rope vertex or the hand faster than this means the st
 MAX_SPIN = 1e5  # rad/s for the rope's twist hinges: they spin fast harmlessly, but not this
 TWIST_ARMATURE = 1e-7  # kg m^2 added to each twist hinge, 3x a segment's own 3.4e-8
 FREEZE_CLEARANCE = 0.012  # m of air the tool keeps above rope and rim while frozen
+# A step that fails the health check is redone: the last `back` physics steps replayed from
+# the state before them, with the same controls, as n substeps of dt / n each, one try after
+# another, before the twin gives up (see _redo).
+REDO_WINDOW = 64  # physics steps kept (0.256 s at 4 ms): a snap-through rings for ~50 ms
+REDO_TRIES = ((1, 4), (1, 16), (REDO_WINDOW, 4), (REDO_WINDOW, 16))  # (back, n)
+_STATE = mujoco.mjtState
+_PHYSICS_STATE = _STATE.mjSTATE_FULLPHYSICS | _STATE.mjSTATE_WARMSTART  # what mj_step changes
+_INPUT_STATE = _STATE.mjSTATE_USER  # what the controllers set before a step (ctrl, mocap)
 
 
 class SimClock:
@@ -100,6 +108,15 @@ class TwinPhysics:
         # is skipped (bit for bit: its inputs are the same).
         self._unyielded: tuple[np.ndarray, np.ndarray] | None = None
         self._rope_q = (self.rope.qpos_adr[:, None] + np.arange(3)).ravel()
+        # The states before the last REDO_WINDOW physics steps and the controls each ran with:
+        # a ring whose newest entry is slot `_slot - 1`, `_kept` of them replayable.
+        self._ring_physics = np.empty((REDO_WINDOW,
+                                       mujoco.mj_stateSize(self.model, _PHYSICS_STATE)))
+        self._ring_input = np.empty((REDO_WINDOW, mujoco.mj_stateSize(self.model, _INPUT_STATE)))
+        self._ring_rest = np.empty((REDO_WINDOW, *self.rope.rest.shape))
+        self._slot = 0
+        self._kept = 0
+        self.stats["redone_steps"] = 0
 
     @property
     def time(self) -> float:
@@ -118,12 +135,14 @@ class TwinPhysics:
         mujoco.mj_forward(self.model, self.data)
         self._floor = None
         self._unyielded = None
+        self._kept = 0
 
     def state_written(self) -> None:
         """Call after writing qpos from outside (a restored snapshot): drops what the freeze
         check keeps while the rope does not move."""
         self._floor = None
         self._unyielded = None
+        self._kept = 0
 
     def tcp_pose(self) -> Pose:
         p = self.tool.position(self.data)
@@ -171,7 +190,10 @@ class TwinPhysics:
     def _step_physics(self) -> None:
         self.frozen = False
         self._floor = None
-        mujoco.mj_step(self.model, self.data)  # the only mj_step of a running twin
+        self._keep(self._slot, inputs=True)
+        self._slot = (self._slot + 1) % REDO_WINDOW
+        self._kept = min(self._kept + 1, REDO_WINDOW)
+        mujoco.mj_step(self.model, self.data)  # the one dt step of a running twin
         if self.plasticity is not None:
             self._plastic_step()
         self.stats["steps"] += 1
@@ -180,7 +202,66 @@ class TwinPhysics:
         if (self._warnings[self._badqacc] > self._bad_qacc
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
-            self._check_health()
+            reason = self._unhealthy()
+            if reason is not None:
+                failed_at = float(self.data.time)
+                if not self._redo():
+                    self._fail(reason, failed_at)
+
+    def _keep(self, slot: int, *, inputs: bool) -> None:
+        """Keep the state before a step (and the controls it runs with) in a ring slot."""
+        mujoco.mj_getState(self.model, self.data, self._ring_physics[slot], _PHYSICS_STATE)
+        if inputs:
+            mujoco.mj_getState(self.model, self.data, self._ring_input[slot], _INPUT_STATE)
+        if self.plasticity is not None:
+            np.copyto(self._ring_rest[slot], self.rope.rest)
+
+    def _redo(self) -> bool:
+        """Redo the steps before a divergence finer; True once a try passes the check.
+
+        A rope vertex squeezed hard (into the soft wall layer, or between a jaw and the
+        groove) can snap through: its twist hinges spin up to 1500 rad/s in one 4 ms step and
+        the segment rings for tens of milliseconds until a step throws a vertex past
+        MAX_SPEED. Redoing the last step finer, or failing that the last quarter second (the
+        snap included) with the same controls, passes through it. Only steps that would end
+        the run take this path, so every run that did not diverge is unchanged, bit for bit.
+        Tries go further back each time, so each one starts from a state the ring still holds
+        as it was first kept (a failed try rewrites only the slots after its start)."""
+        for back, n in REDO_TRIES:
+            back = min(back, self._kept)
+            if back and self._replay(back, n):
+                self.stats["redone_steps"] += back
+                return True
+        return False
+
+    def _replay(self, back: int, n: int) -> bool:
+        """Replay the ring's last `back` steps as n substeps of dt / n each, keeping the
+        states they pass through in their slots; False at the first unhealthy step."""
+        m, d, rope = self.model, self.data, self.rope
+        first = (self._slot - back) % REDO_WINDOW
+        mujoco.mj_setState(m, d, self._ring_physics[first], _PHYSICS_STATE)
+        if self.plasticity is not None:
+            m.body_pos[rope.vertex_bodies] = self._ring_rest[first]
+            rope.rest[:] = self._ring_rest[first]
+        self._unyielded = None
+        for k in range(back):
+            slot = (first + k) % REDO_WINDOW
+            mujoco.mj_setState(m, d, self._ring_input[slot], _INPUT_STATE)
+            self._keep(slot, inputs=False)
+            t_next = float(d.time) + self.dt  # mj_step's own sum: time stays on the grid
+            self._bad_qacc = int(self._warnings[self._badqacc])
+            m.opt.timestep = self.dt / n
+            try:
+                for _ in range(n):
+                    mujoco.mj_step(m, d)
+                    if self.plasticity is not None:
+                        self.plasticity.step(d)
+            finally:
+                m.opt.timestep = self.dt
+            d.time = t_next
+            if self._unhealthy() is not None:
+                return False
+        return True
 
     def _plastic_step(self) -> None:
         assert self.plasticity is not None
@@ -199,6 +280,7 @@ class TwinPhysics:
         if not self.frozen:
             self.data.qvel[self.rope.dofs] = 0.0
             self.frozen = True
+            self._kept = 0  # the ring replays physics steps only
         self.tool.snap_to_command(self.data)
         self.data.time += self.dt
         self.stats["frozen_steps"] += 1
@@ -221,6 +303,18 @@ class TwinPhysics:
         return self.frozen or not self.tool.touches_rope(self.data)
 
     def _check_health(self) -> None:
+        """Raise SimulationDivergedError when the current state is unusable."""
+        reason = self._unhealthy()
+        if reason:
+            self._fail(reason)
+
+    def _fail(self, reason: str, at: float | None = None) -> None:
+        t = self.data.time if at is None else at
+        self.broken = f"twin diverged at t={t:.3f} s: {reason}; the state is unusable"
+        raise SimulationDivergedError(self.broken)
+
+    def _unhealthy(self) -> str | None:
+        """Why the current state is unusable, or None when it is usable."""
         d = self.data
         bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
         reason = None
@@ -232,9 +326,7 @@ class TwinPhysics:
             reason = f"a body moved faster than {MAX_SPEED} m/s"
         elif float(np.abs(d.qvel).max(initial=0.0)) > MAX_SPIN:
             reason = f"a joint spun faster than {MAX_SPIN} rad/s"
-        if reason:
-            self.broken = f"twin diverged at t={d.time:.3f} s: {reason}; the state is unusable"
-            raise SimulationDivergedError(self.broken)
+        return reason
 
     # --- idealised attachment (grasp="attach") ---------------------------------------------
 
@@ -265,6 +357,7 @@ class TwinPhysics:
         self.model.eq_data[eq, 3:6] = 0.0
         self.data.eq_active[eq] = 1
         self.attached_vertex = vertex
+        self._kept = 0  # the model changed: older steps cannot be replayed on it
         return True
 
     def detach(self) -> None:
@@ -273,6 +366,7 @@ class TwinPhysics:
         eq = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_EQUALITY, "attach")
         self.data.eq_active[eq] = 0
         self.attached_vertex = None
+        self._kept = 0
 
     # --- rendering -------------------------------------------------------------------------
 
