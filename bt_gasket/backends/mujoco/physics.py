@@ -40,6 +40,10 @@ REDO_TRIES = ((1, 4), (1, 16), (REDO_WINDOW, 4), (REDO_WINDOW, 16))  # (back, n)
 _STATE = mujoco.mjtState
 _PHYSICS_STATE = _STATE.mjSTATE_FULLPHYSICS | _STATE.mjSTATE_WARMSTART  # what mj_step changes
 _INPUT_STATE = _STATE.mjSTATE_USER  # what the controllers set before a step (ctrl, mocap)
+# MuJoCo's warnings for a state it found unusable and reset to the model's initial one.
+_RESETS = ((mujoco.mjtWarning.mjWARN_BADQPOS, "a bad position (NaN, inf or huge)"),
+           (mujoco.mjtWarning.mjWARN_BADQVEL, "a bad velocity (NaN, inf or huge)"),
+           (mujoco.mjtWarning.mjWARN_BADQACC, "a bad acceleration"))
 
 
 class SimClock:
@@ -87,7 +91,7 @@ class TwinPhysics:
         ])
         self.frozen = False
         self.broken: str | None = None
-        self._bad_qacc = 0
+        self._bad_seen = [0] * len(_RESETS)  # MuJoCo's reset warnings counted so far
         self.attached_vertex: int | None = None
         self.stats = {"steps": 0, "frozen_steps": 0}
         # Views into MjData, whose buffers live as long as it does: the per-step checks read
@@ -95,7 +99,8 @@ class TwinPhysics:
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._warnings = self.data.warning.number
-        self._badqacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._resets = [int(w) for w, _ in _RESETS]
+        self._bad_total = 0
         self._hand_z = self.tool.hand_qpos + 2
         self._mocap = self.tool.mocap
         self._mocap_pos = self.data.mocap_pos
@@ -114,6 +119,7 @@ class TwinPhysics:
                                        mujoco.mj_stateSize(self.model, _PHYSICS_STATE)))
         self._ring_input = np.empty((REDO_WINDOW, mujoco.mj_stateSize(self.model, _INPUT_STATE)))
         self._ring_rest = np.empty((REDO_WINDOW, *self.rope.rest.shape))
+        self._ring_substeps = np.ones(REDO_WINDOW, dtype=int)  # n of the step from each slot
         self._slot = 0
         self._kept = 0
         self.stats["redone_steps"] = 0
@@ -191,6 +197,7 @@ class TwinPhysics:
         self.frozen = False
         self._floor = None
         self._keep(self._slot, inputs=True)
+        self._ring_substeps[self._slot] = 1
         self._slot = (self._slot + 1) % REDO_WINDOW
         self._kept = min(self._kept + 1, REDO_WINDOW)
         mujoco.mj_step(self.model, self.data)  # the one dt step of a running twin
@@ -199,12 +206,14 @@ class TwinPhysics:
         self.stats["steps"] += 1
         # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
         # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
-        if (self._warnings[self._badqacc] > self._bad_qacc
+        w, r = self._warnings, self._resets
+        if (w[r[0]] + w[r[1]] + w[r[2]] > self._bad_total
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
             reason = self._unhealthy()
             if reason is not None:
-                failed_at = float(self.data.time)
+                # the step's own time (a MuJoCo reset has set data.time to 0)
+                failed_at = float(self._ring_physics[(self._slot - 1) % REDO_WINDOW][0]) + self.dt
                 if not self._redo():
                     self._fail(reason, failed_at)
 
@@ -225,14 +234,64 @@ class TwinPhysics:
         MAX_SPEED. Redoing the last step finer, or failing that the last quarter second (the
         snap included) with the same controls, passes through it. Only steps that would end
         the run take this path, so every run that did not diverge is unchanged, bit for bit.
-        Tries go further back each time, so each one starts from a state the ring still holds
-        as it was first kept (a failed try rewrites only the slots after its start)."""
+        A longer try starts no further back than the ring's unbroken run (_unbroken, found
+        before any long try rewrites the slots after its start)."""
+        chain: int | None = None
         for back, n in REDO_TRIES:
-            back = min(back, self._kept)
-            if back and self._replay(back, n):
+            if back > 1:
+                if chain is None:
+                    chain = self._unbroken()
+                back = min(back, chain)
+                if back <= 1:
+                    continue
+            if self._replay(back, n):
                 self.stats["redone_steps"] += back
                 return True
         return False
+
+    def _substeps(self, n: int) -> None:
+        """One step of dt as n MuJoCo steps of dt / n (n = 1: a plain step), each followed
+        by the plasticity's; time ends on the dt grid (mj_step's own sum t + dt)."""
+        m, d = self.model, self.data
+        t_next = float(d.time) + self.dt
+        m.opt.timestep = self.dt / n
+        try:
+            for _ in range(n):
+                mujoco.mj_step(m, d)
+                if self.plasticity is not None:
+                    self.plasticity.step(d)
+        finally:
+            m.opt.timestep = self.dt
+        d.time = t_next
+
+    def _unbroken(self) -> int:
+        """How many of the ring's newest slots form one unbroken run: each re-stepped (dt, its
+        controls) gives the next bit for bit, so nothing wrote the state between them (a test
+        that sets qvel, a restored snapshot); a slot an earlier redo replayed is re-stepped
+        as that redo stepped it. Replays start no further back. Costs one step per slot, on a
+        divergence only."""
+        m, d, rope = self.model, self.data, self.rope
+        got = np.empty(self._ring_physics.shape[1])
+        yields = self.plasticity.yields if self.plasticity is not None else 0
+        count = 1
+        while count < self._kept:
+            prev = (self._slot - count - 1) % REDO_WINDOW
+            nxt = (prev + 1) % REDO_WINDOW
+            mujoco.mj_setState(m, d, self._ring_physics[prev], _PHYSICS_STATE)
+            mujoco.mj_setState(m, d, self._ring_input[prev], _INPUT_STATE)
+            if self.plasticity is not None:
+                m.body_pos[rope.vertex_bodies] = self._ring_rest[prev]
+                rope.rest[:] = self._ring_rest[prev]
+            self._substeps(int(self._ring_substeps[prev]))
+            mujoco.mj_getState(m, d, got, _PHYSICS_STATE)
+            if not (np.array_equal(got, self._ring_physics[nxt])
+                    and (self.plasticity is None
+                         or np.array_equal(rope.rest, self._ring_rest[nxt]))):
+                break
+            count += 1
+        if self.plasticity is not None:
+            self.plasticity.yields = yields
+        return count
 
     def _replay(self, back: int, n: int) -> bool:
         """Replay the ring's last `back` steps as n substeps of dt / n each, keeping the
@@ -248,17 +307,9 @@ class TwinPhysics:
             slot = (first + k) % REDO_WINDOW
             mujoco.mj_setState(m, d, self._ring_input[slot], _INPUT_STATE)
             self._keep(slot, inputs=False)
-            t_next = float(d.time) + self.dt  # mj_step's own sum: time stays on the grid
-            self._bad_qacc = int(self._warnings[self._badqacc])
-            m.opt.timestep = self.dt / n
-            try:
-                for _ in range(n):
-                    mujoco.mj_step(m, d)
-                    if self.plasticity is not None:
-                        self.plasticity.step(d)
-            finally:
-                m.opt.timestep = self.dt
-            d.time = t_next
+            self._ring_substeps[slot] = n
+            self._clear_resets()
+            self._substeps(n)
             if self._unhealthy() is not None:
                 return False
         return True
@@ -308,6 +359,14 @@ class TwinPhysics:
         if reason:
             self._fail(reason)
 
+    def _clear_resets(self) -> None:
+        """Zero MuJoCo's reset warnings before a replayed step: a reset zeroes them itself and
+        then counts one, so only a count from zero tells a new reset from an old one."""
+        for w in self._resets:
+            self.data.warning[w].number = 0
+        self._bad_seen = [0] * len(_RESETS)
+        self._bad_total = 0
+
     def _fail(self, reason: str, at: float | None = None) -> None:
         t = self.data.time if at is None else at
         self.broken = f"twin diverged at t={t:.3f} s: {reason}; the state is unusable"
@@ -316,17 +375,16 @@ class TwinPhysics:
     def _unhealthy(self) -> str | None:
         """Why the current state is unusable, or None when it is usable."""
         d = self.data
-        bad = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
-        reason = None
-        if bad > self._bad_qacc:
-            reason = "MuJoCo reported a bad acceleration and reset the state"
-        elif not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            reason = "NaN in the state"
-        elif float(np.abs(d.qvel[self._linear_dofs]).max(initial=0.0)) > MAX_SPEED:
-            reason = f"a body moved faster than {MAX_SPEED} m/s"
-        elif float(np.abs(d.qvel).max(initial=0.0)) > MAX_SPIN:
-            reason = f"a joint spun faster than {MAX_SPIN} rad/s"
-        return reason
+        for k, (warning, what) in enumerate(_RESETS):
+            if int(d.warning[warning].number) > self._bad_seen[k]:
+                return f"MuJoCo reported {what} and reset the state"
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return "NaN in the state"
+        if float(np.abs(d.qvel[self._linear_dofs]).max(initial=0.0)) > MAX_SPEED:
+            return f"a body moved faster than {MAX_SPEED} m/s"
+        if float(np.abs(d.qvel).max(initial=0.0)) > MAX_SPIN:
+            return f"a joint spun faster than {MAX_SPIN} rad/s"
+        return None
 
     # --- idealised attachment (grasp="attach") ---------------------------------------------
 
