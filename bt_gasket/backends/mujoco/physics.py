@@ -1,7 +1,8 @@
 """TwinPhysics: the compiled cell's state and the one place it is stepped.
 
 As dm_control's Physics: the model and data, named accessors (tool, rope, cameras), one
-`step()` per physics step, the divergence check after it, and the idealised attachment.
+`step()` per physics step, the divergence check after it (a failed step is redone finer
+from the states kept before it, see `_redo`), and the idealised attachment.
 Motion controllers (motions.py), the recorder (record.py) and the Backend adapter
 (backend.py) take this object; none of them steps MuJoCo itself.
 
