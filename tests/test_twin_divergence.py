@@ -46,7 +46,7 @@ def test_the_release_that_diverged_passes_through_on_redone_steps() -> None:
         assert physics.stats["redone_steps"] > 0, "the scene no longer reaches the redo path"
         assert physics.time == pytest.approx(start + 0.6, abs=1e-9)
         assert np.all(np.isfinite(physics.data.qpos))
-        assert float(np.abs(physics.data.qvel[physics._linear_dofs]).max()) < MAX_SPEED
+        assert physics.rope.max_speed(physics.data) < MAX_SPEED
         points = physics.rope_points()
         spacing = np.linalg.norm(np.diff(points, axis=0), axis=1)
         # The snap stretches one edge to ~100 mm for a moment; 0.3 s later the rope is whole.
