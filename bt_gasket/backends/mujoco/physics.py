@@ -92,7 +92,6 @@ class TwinPhysics:
         ])
         self.frozen = False
         self.broken: str | None = None
-        self._bad_seen = [0] * len(_RESETS)  # MuJoCo's reset warnings counted so far
         self.attached_vertex: int | None = None
         self.stats = {"steps": 0, "frozen_steps": 0}
         # Views into MjData, whose buffers live as long as it does: the per-step checks read
@@ -100,8 +99,9 @@ class TwinPhysics:
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._warnings = self.data.warning.number
+        # MuJoCo's reset warnings: any count means a reset (a redo zeroes them before each
+        # replayed step, and a run that keeps one fails)
         self._resets = [int(w) for w, _ in _RESETS]
-        self._bad_total = 0
         self._hand_z = self.tool.hand_qpos + 2
         self._mocap = self.tool.mocap
         self._mocap_pos = self.data.mocap_pos
@@ -208,7 +208,7 @@ class TwinPhysics:
         # The one-pass health check: every |qvel| under MAX_SPEED (NaN fails it) and a finite
         # qpos sum (NaN or inf fails it) clear all four checks at once; else the full check.
         w, r = self._warnings, self._resets
-        if (w[r[0]] + w[r[1]] + w[r[2]] > self._bad_total
+        if (w[r[0]] + w[r[1]] + w[r[2]] > 0
                 or not float(np.abs(self._qvel).max()) < MAX_SPEED
                 or not math.isfinite(float(self._qpos.sum()))):
             reason = self._unhealthy()
@@ -365,8 +365,6 @@ class TwinPhysics:
         then counts one, so only a count from zero tells a new reset from an old one."""
         for w in self._resets:
             self.data.warning[w].number = 0
-        self._bad_seen = [0] * len(_RESETS)
-        self._bad_total = 0
 
     def _fail(self, reason: str, at: float | None = None) -> None:
         t = self.data.time if at is None else at
@@ -376,8 +374,8 @@ class TwinPhysics:
     def _unhealthy(self) -> str | None:
         """Why the current state is unusable, or None when it is usable."""
         d = self.data
-        for k, (warning, what) in enumerate(_RESETS):
-            if int(d.warning[warning].number) > self._bad_seen[k]:
+        for warning, what in _RESETS:
+            if int(d.warning[warning].number) > 0:
                 return f"MuJoCo reported {what} and reset the state"
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             return "NaN in the state"
